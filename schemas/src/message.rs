@@ -1,0 +1,132 @@
+//! The `Message` trait that every message type implements, and [`AnyMessage`], the sum of
+//! all of them for tools that handle every kind (watch, record, replay, audit).
+
+use std::fmt::Debug;
+
+use schemars::JsonSchema;
+use serde::Serialize;
+use serde::de::DeserializeOwned;
+
+use crate::envelope::Envelope;
+use crate::error::{ValidationError, Violation};
+use crate::kind::MessageKind;
+use crate::validate::Validate;
+
+/// The schema version this build writes and reads.
+pub const SCHEMA_VERSION: u32 = 1;
+
+/// A SAMe message: a serde type with a JSON Schema, an envelope and validation rules.
+pub trait Message:
+    Serialize + DeserializeOwned + JsonSchema + Validate + Clone + Debug + Send + Sync + 'static
+{
+    /// The message's kind, the last chunk of its key.
+    const KIND: MessageKind;
+    /// The message's envelope.
+    fn envelope(&self) -> &Envelope;
+    /// The message's envelope, mutably (to stamp publish time and latencies).
+    fn envelope_mut(&mut self) -> &mut Envelope;
+}
+
+/// Checks the fields every message shares: the schema version and the envelope.
+pub(crate) fn validate_header(schema_version: u32, envelope: &Envelope) -> Result<(), ValidationError> {
+    if schema_version != SCHEMA_VERSION {
+        return Err(ValidationError::at(
+            "schema_version",
+            Violation::SchemaVersion { found: schema_version, supported: SCHEMA_VERSION },
+        ));
+    }
+    envelope.validate().map_err(|e| e.in_field("envelope"))
+}
+
+/// Implements [`Message`] for a struct with `schema_version` and `envelope` fields, and
+/// registers it in [`AnyMessage`].
+macro_rules! messages {
+    ($($kind:ident => $ty:ident),* $(,)?) => {
+        $(
+            impl Message for $ty {
+                const KIND: MessageKind = MessageKind::$kind;
+                fn envelope(&self) -> &Envelope {
+                    &self.envelope
+                }
+                fn envelope_mut(&mut self) -> &mut Envelope {
+                    &mut self.envelope
+                }
+            }
+        )*
+
+        /// Any SAMe message.
+        #[derive(Debug, Clone, PartialEq, Serialize)]
+        #[serde(untagged)]
+        pub enum AnyMessage {
+            $($kind(Box<$ty>),)*
+        }
+
+        impl AnyMessage {
+            /// The message's kind.
+            pub fn kind(&self) -> MessageKind {
+                match self {
+                    $(AnyMessage::$kind(_) => MessageKind::$kind,)*
+                }
+            }
+
+            /// The message's envelope.
+            pub fn envelope(&self) -> &Envelope {
+                match self {
+                    $(AnyMessage::$kind(m) => &m.envelope,)*
+                }
+            }
+
+            /// The message's envelope, mutably.
+            pub fn envelope_mut(&mut self) -> &mut Envelope {
+                match self {
+                    $(AnyMessage::$kind(m) => &mut m.envelope,)*
+                }
+            }
+
+            /// Decodes and validates a payload of the given kind.
+            pub fn decode(kind: MessageKind, bytes: &[u8]) -> Result<Self, crate::DecodeError> {
+                Ok(match kind {
+                    $(MessageKind::$kind => AnyMessage::$kind(Box::new(crate::codec::decode::<$ty>(bytes)?)),)*
+                })
+            }
+
+            /// Validates and encodes the message as JSON.
+            pub fn encode(&self) -> Result<Vec<u8>, ValidationError> {
+                match self {
+                    $(AnyMessage::$kind(m) => crate::codec::encode(m.as_ref()),)*
+                }
+            }
+
+            /// The JSON Schema of a kind's message.
+            pub fn json_schema(kind: MessageKind) -> schemars::Schema {
+                match kind {
+                    $(MessageKind::$kind => schemars::schema_for!($ty),)*
+                }
+            }
+        }
+
+        $(
+            impl From<$ty> for AnyMessage {
+                fn from(m: $ty) -> Self {
+                    AnyMessage::$kind(Box::new(m))
+                }
+            }
+        )*
+    };
+}
+
+use crate::messages::*;
+
+messages! {
+    Complaint => Complaint,
+    Target => GroundedTarget,
+    Camera => CameraFrame,
+    Observation => BodyObservation,
+    Body => BodyState,
+    Anatomy => AnatomyState,
+    ProbeInit => ProbeInitialization,
+    Command => Command,
+    Outcome => Outcome,
+    Status => AgentStatus,
+    Error => ErrorReport,
+}

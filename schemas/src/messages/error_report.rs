@@ -1,0 +1,102 @@
+//! `ErrorReport`: a typed account of an input that was refused or a stage that failed.
+
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+
+use crate::envelope::Envelope;
+use crate::error::{DecodeError, ValidationError};
+use crate::ids::MessageId;
+use crate::limits;
+use crate::message::validate_header;
+use crate::validate::{self, Validate};
+
+/// Why something was refused.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum ErrorCause {
+    /// The payload is not JSON or does not have the message's shape.
+    Malformed,
+    /// The message breaks a rule of its schema.
+    Invalid,
+    /// An input was too old, or computed from an outdated observation.
+    Stale,
+    /// The agent's work queue is full; the input was refused, not queued.
+    Busy,
+    /// A stage ran past its time budget.
+    Timeout,
+    /// A needed input (target, observation) is missing.
+    MissingInput,
+    /// No ray from the target meets the skin.
+    NoAccess,
+    /// A stage refused its input.
+    Stage,
+    Internal,
+}
+
+/// An error, published on the session's error key and recorded.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct ErrorReport {
+    pub schema_version: u32,
+    pub envelope: Envelope,
+    pub cause: ErrorCause,
+    /// The key expression of the offending input, if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub key: Option<String>,
+    /// The offending message's id, if it could be read.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub message_id: Option<MessageId>,
+    /// The field that failed, as a dotted path, if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub field: Option<String>,
+    /// The stage that failed (`csg`, `ari`, `ati`, `body.fit`, ...), if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stage: Option<String>,
+    /// A human-readable account.
+    pub text: String,
+}
+
+impl ErrorReport {
+    /// An error report for a payload that could not be decoded.
+    pub fn from_decode(envelope: Envelope, key: Option<String>, message_id: Option<MessageId>, err: &DecodeError) -> Self {
+        let cause = match err {
+            DecodeError::Malformed { .. } => ErrorCause::Malformed,
+            DecodeError::Invalid { .. } => ErrorCause::Invalid,
+        };
+        let mut text = err.to_string();
+        truncate(&mut text, limits::MAX_TEXT_BYTES);
+        Self {
+            schema_version: crate::SCHEMA_VERSION,
+            envelope,
+            cause,
+            key,
+            message_id,
+            field: Some(err.field()),
+            stage: None,
+            text,
+        }
+    }
+}
+
+/// Cuts `s` to at most `max` bytes on a character boundary.
+pub fn truncate(s: &mut String, max: usize) {
+    if s.len() > max {
+        let mut cut = max;
+        while !s.is_char_boundary(cut) {
+            cut -= 1;
+        }
+        s.truncate(cut);
+    }
+}
+
+impl Validate for ErrorReport {
+    fn validate(&self) -> Result<(), ValidationError> {
+        validate_header(self.schema_version, &self.envelope)?;
+        if let Some(k) = &self.key {
+            validate::text(k, 1024).map_err(|e| e.in_field("key"))?;
+        }
+        if let Some(f) = &self.field {
+            validate::text(f, 1024).map_err(|e| e.in_field("field"))?;
+        }
+        validate::non_empty_text(&self.text, limits::MAX_TEXT_BYTES).map_err(|e| e.in_field("text"))
+    }
+}
