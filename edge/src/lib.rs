@@ -1,1 +1,4 @@
-//! placeholder
+//! SAMe edge stages: the parametric body model, Anatomical Representation Instantiation (ARI)
+//! and Actionable Target Initialization (ATI).
+
+pub mod body;

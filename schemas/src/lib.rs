@@ -12,6 +12,7 @@ pub mod bytes;
 pub mod cdr;
 pub mod codec;
 pub mod envelope;
+pub mod examples;
 pub mod error;
 pub mod geometry;
 pub mod ids;
