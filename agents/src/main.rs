@@ -1,1 +1,5 @@
-fn main() {}
+//! The `same` binary: parse the command line and run it.
+
+fn main() -> std::process::ExitCode {
+    same_agents::cli::main()
+}

@@ -2,3 +2,4 @@
 //! and Actionable Target Initialization (ATI).
 
 pub mod body;
+pub mod convert;

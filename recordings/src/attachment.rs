@@ -25,12 +25,19 @@ impl AttachmentRole {
     /// The role of an attachment from its name.
     pub fn from_name(name: &str) -> Self {
         if let Some(file_name) = name.strip_prefix(CONFIG_PREFIX) {
-            return AttachmentRole::Config { file_name: file_name.to_owned() };
+            return AttachmentRole::Config {
+                file_name: file_name.to_owned(),
+            };
         }
-        if let Some((sha256, file_name)) = name.strip_prefix(ASSET_PREFIX).and_then(|r| r.split_once('/'))
+        if let Some((sha256, file_name)) = name
+            .strip_prefix(ASSET_PREFIX)
+            .and_then(|r| r.split_once('/'))
             && same_schemas::envelope::check_sha256(sha256).is_ok()
         {
-            return AttachmentRole::Asset { sha256: sha256.to_owned(), file_name: file_name.to_owned() };
+            return AttachmentRole::Asset {
+                sha256: sha256.to_owned(),
+                file_name: file_name.to_owned(),
+            };
         }
         AttachmentRole::Other
     }
@@ -62,15 +69,26 @@ mod tests {
     fn names_round_trip() {
         assert_eq!(
             AttachmentRole::from_name(&config_name("same.toml")),
-            AttachmentRole::Config { file_name: "same.toml".into() }
+            AttachmentRole::Config {
+                file_name: "same.toml".into()
+            }
         );
         let sha = sha256_hex(b"prior");
         assert_eq!(
             AttachmentRole::from_name(&asset_name(&sha, "prior.json")),
-            AttachmentRole::Asset { sha256: sha, file_name: "prior.json".into() }
+            AttachmentRole::Asset {
+                sha256: sha,
+                file_name: "prior.json".into()
+            }
         );
-        assert_eq!(AttachmentRole::from_name("assets/nothex/x"), AttachmentRole::Other);
-        assert_eq!(AttachmentRole::from_name("thumbnail.png"), AttachmentRole::Other);
+        assert_eq!(
+            AttachmentRole::from_name("assets/nothex/x"),
+            AttachmentRole::Other
+        );
+        assert_eq!(
+            AttachmentRole::from_name("thumbnail.png"),
+            AttachmentRole::Other
+        );
     }
 
     #[test]

@@ -45,10 +45,16 @@ mod tests {
     fn classifies_every_kind_by_schema_name() {
         for kind in MessageKind::ALL {
             let name = kind.schema_name();
-            assert_eq!(ChannelKind::classify(Some(&name), false), ChannelKind::Message(kind));
+            assert_eq!(
+                ChannelKind::classify(Some(&name), false),
+                ChannelKind::Message(kind)
+            );
         }
         assert_eq!(ChannelKind::classify(None, false), ChannelKind::Undecoded);
-        assert_eq!(ChannelKind::classify(Some("same.Complaint"), true), ChannelKind::Undecoded);
+        assert_eq!(
+            ChannelKind::classify(Some("same.Complaint"), true),
+            ChannelKind::Undecoded
+        );
         assert_eq!(
             ChannelKind::classify(Some("foxglove.SceneUpdate"), false),
             ChannelKind::Other("foxglove.SceneUpdate".into())

@@ -37,13 +37,23 @@ pub enum MetadataError {
     #[error("metadata field `{0}` must not be empty")]
     Empty(&'static str),
     #[error("asset {index}: {error}")]
-    InvalidAsset { index: usize, error: ValidationError },
+    InvalidAsset {
+        index: usize,
+        error: ValidationError,
+    },
     #[error("the recording has no `{RECORDING_RECORD}` metadata record")]
     MissingRecord,
     #[error("metadata record `{record}` lacks the key `{key}`")]
-    MissingKey { record: &'static str, key: &'static str },
+    MissingKey {
+        record: &'static str,
+        key: &'static str,
+    },
     #[error("metadata record `{record}`, key `{key}`: `{value}` is not valid")]
-    BadValue { record: &'static str, key: &'static str, value: String },
+    BadValue {
+        record: &'static str,
+        key: &'static str,
+        value: String,
+    },
 }
 
 impl RecordingMetadata {
@@ -56,7 +66,9 @@ impl RecordingMetadata {
             return Err(MetadataError::Empty("host"));
         }
         for (index, asset) in self.assets.iter().enumerate() {
-            asset.validate().map_err(|error| MetadataError::InvalidAsset { index, error })?;
+            asset
+                .validate()
+                .map_err(|error| MetadataError::InvalidAsset { index, error })?;
         }
         Ok(())
     }
@@ -64,7 +76,10 @@ impl RecordingMetadata {
     /// The metadata records, in the order they are written.
     pub(crate) fn to_records(&self) -> Vec<mcap::records::Metadata> {
         let map = |pairs: &[(&str, &str)]| -> BTreeMap<String, String> {
-            pairs.iter().map(|(k, v)| ((*k).to_owned(), (*v).to_owned())).collect()
+            pairs
+                .iter()
+                .map(|(k, v)| ((*k).to_owned(), (*v).to_owned()))
+                .collect()
         };
         let schema_version = SCHEMA_VERSION.to_string();
         let mut records = vec![mcap::records::Metadata {
@@ -76,25 +91,34 @@ impl RecordingMetadata {
             ]),
         }];
         for asset in &self.assets {
+            let kind = asset_kind_str(asset.kind);
             records.push(mcap::records::Metadata {
                 name: ASSET_RECORD.to_owned(),
                 metadata: map(&[
-                    ("kind", asset_kind_str(asset.kind)),
+                    ("kind", &kind),
                     ("name", &asset.name),
                     ("version", &asset.version),
                     ("sha256", &asset.sha256),
                 ]),
             });
         }
-        records.push(mcap::records::Metadata { name: CONFIG_RECORD.to_owned(), metadata: self.config.clone() });
+        records.push(mcap::records::Metadata {
+            name: CONFIG_RECORD.to_owned(),
+            metadata: self.config.clone(),
+        });
         records
     }
 
     /// Rebuilds the metadata from a recording's metadata records, in file order.
     pub(crate) fn from_records(records: &[mcap::records::Metadata]) -> Result<Self, MetadataError> {
-        let recording = records.iter().find(|r| r.name == RECORDING_RECORD).ok_or(MetadataError::MissingRecord)?;
+        let recording = records
+            .iter()
+            .find(|r| r.name == RECORDING_RECORD)
+            .ok_or(MetadataError::MissingRecord)?;
         let get = |record: &'static str, m: &BTreeMap<String, String>, key: &'static str| {
-            m.get(key).cloned().ok_or(MetadataError::MissingKey { record, key })
+            m.get(key)
+                .cloned()
+                .ok_or(MetadataError::MissingKey { record, key })
         };
         let mut out = RecordingMetadata {
             same_version: get(RECORDING_RECORD, &recording.metadata, "same_version")?,
@@ -126,21 +150,16 @@ impl RecordingMetadata {
     }
 }
 
-const ASSET_KINDS: [(AssetKind, &str); 5] = [
-    (AssetKind::Prior, "prior"),
-    (AssetKind::SemanticDb, "semantic_db"),
-    (AssetKind::BodyModel, "body_model"),
-    (AssetKind::Model, "model"),
-    (AssetKind::Config, "config"),
-];
-
-/// The asset kind's name, as serde writes it.
-fn asset_kind_str(kind: AssetKind) -> &'static str {
-    ASSET_KINDS.iter().find(|(k, _)| *k == kind).map_or("config", |(_, s)| s)
+/// The asset kind's name, as serde writes it (`semantic_db`).
+fn asset_kind_str(kind: AssetKind) -> String {
+    match serde_json::to_value(kind) {
+        Ok(serde_json::Value::String(s)) => s,
+        _ => format!("{kind:?}"),
+    }
 }
 
 fn parse_asset_kind(s: &str) -> Option<AssetKind> {
-    ASSET_KINDS.iter().find(|(_, name)| *name == s).map(|(k, _)| *k)
+    serde_json::from_value(serde_json::Value::String(s.to_owned())).ok()
 }
 
 #[cfg(test)]
@@ -149,10 +168,18 @@ mod tests {
 
     #[test]
     fn asset_kind_names_match_serde() {
-        for (kind, name) in ASSET_KINDS {
-            assert_eq!(serde_json::to_value(kind).ok(), Some(serde_json::Value::String(name.into())));
-            assert_eq!(parse_asset_kind(name), Some(kind));
+        assert_eq!(asset_kind_str(AssetKind::SemanticDb), "semantic_db");
+        let kinds = [
+            AssetKind::Prior,
+            AssetKind::SemanticDb,
+            AssetKind::BodyModel,
+            AssetKind::Model,
+            AssetKind::Config,
+        ];
+        for kind in kinds {
+            assert_eq!(parse_asset_kind(&asset_kind_str(kind)), Some(kind));
         }
+        assert_eq!(parse_asset_kind("weights"), None);
     }
 
     #[test]
@@ -169,7 +196,10 @@ mod tests {
             config: BTreeMap::from([("zenoh.mode".to_owned(), "peer".to_owned())]),
         };
         assert_eq!(meta.validate(), Ok(()));
-        assert_eq!(RecordingMetadata::from_records(&meta.to_records()), Ok(meta));
+        assert_eq!(
+            RecordingMetadata::from_records(&meta.to_records()),
+            Ok(meta)
+        );
     }
 
     #[test]
@@ -177,9 +207,17 @@ mod tests {
         let meta = RecordingMetadata {
             same_version: "0.1.0".into(),
             host: "h".into(),
-            assets: vec![AssetRef { kind: AssetKind::Model, name: "m".into(), version: "1".into(), sha256: "xyz".into() }],
+            assets: vec![AssetRef {
+                kind: AssetKind::Model,
+                name: "m".into(),
+                version: "1".into(),
+                sha256: "xyz".into(),
+            }],
             config: BTreeMap::new(),
         };
-        assert!(matches!(meta.validate(), Err(MetadataError::InvalidAsset { index: 0, .. })));
+        assert!(matches!(
+            meta.validate(),
+            Err(MetadataError::InvalidAsset { index: 0, .. })
+        ));
     }
 }

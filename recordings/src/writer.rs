@@ -4,7 +4,7 @@
 //! schema `same.<TypeName>` in `jsonschema`. Payloads that do not decode go to a schema-less
 //! `json` channel of their key (metadata `same.undecoded = true`), byte for byte. Chunks are
 //! zstd-compressed and written whole (the writer never seeks back into the file), so a file
-//! cut off mid-write keeps every completed chunk (see [`crate::recover`]).
+//! cut off mid-write keeps every completed chunk (see [`crate::recover::recover`]).
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::fs::File;
@@ -29,7 +29,10 @@ pub struct WriterOptions {
 
 impl Default for WriterOptions {
     fn default() -> Self {
-        Self { chunk_size_bytes: 1024 * 1024, compression_level: 0 }
+        Self {
+            chunk_size_bytes: 1024 * 1024,
+            compression_level: 0,
+        }
     }
 }
 
@@ -40,19 +43,33 @@ pub const LIBRARY: &str = concat!("same-recordings/", env!("CARGO_PKG_VERSION"))
 #[derive(Debug, thiserror::Error)]
 pub enum WriteError {
     #[error("cannot create recording `{path}`: {source}")]
-    Create { path: String, source: std::io::Error },
+    Create {
+        path: String,
+        source: std::io::Error,
+    },
     #[error("invalid recording metadata: {0}")]
     Metadata(#[from] MetadataError),
     #[error("message of kind `{message}` cannot go on key `{key}` (kind `{key_kind}`)")]
-    KindMismatch { key: String, key_kind: MessageKind, message: MessageKind },
+    KindMismatch {
+        key: String,
+        key_kind: MessageKind,
+        message: MessageKind,
+    },
     #[error("message does not encode: {0}")]
     Encode(#[from] ValidationError),
     #[error("cannot serialize `{schema}` message: {source}")]
-    Serialize { schema: &'static str, source: serde_json::Error },
+    Serialize {
+        schema: &'static str,
+        source: serde_json::Error,
+    },
     #[error("attachment file name `{0}` must be 1-255 bytes without `/`")]
     BadFileName(String),
     #[error("asset `{name}` is {len} bytes, more than the {max} bytes stored as attachments")]
-    AssetTooLarge { name: String, len: usize, max: usize },
+    AssetTooLarge {
+        name: String,
+        len: usize,
+        max: usize,
+    },
     #[error("MCAP write failed: {0}")]
     Mcap(#[from] mcap::McapError),
     #[error("I/O error finishing the recording: {0}")]
@@ -91,7 +108,8 @@ pub struct WriteStats {
     pub attachments: u64,
 }
 
-/// Writes one MCAP recording.
+/// Writes one MCAP recording. Call [`Self::finish`]: a writer dropped without it still
+/// writes the summary, but any error doing so is lost.
 pub struct RecordingWriter<W: Write + Seek> {
     mcap: mcap::Writer<W>,
     channels: BTreeMap<(String, ChannelKind), u16>,
@@ -117,26 +135,23 @@ impl RecordingWriter<BufWriter<File>> {
         options: WriterOptions,
     ) -> Result<Self, WriteError> {
         let path = path.as_ref();
-        let file = File::create(path)
-            .map_err(|source| WriteError::Create { path: path.display().to_string(), source })?;
+        let file = File::create(path).map_err(|source| WriteError::Create {
+            path: path.display().to_string(),
+            source,
+        })?;
         Self::new(BufWriter::new(file), metadata, options)
     }
 }
 
 impl<W: Write + Seek> RecordingWriter<W> {
     /// Starts a recording on `sink` and writes its metadata records.
-    pub fn new(sink: W, metadata: &RecordingMetadata, options: WriterOptions) -> Result<Self, WriteError> {
+    pub fn new(
+        sink: W,
+        metadata: &RecordingMetadata,
+        options: WriterOptions,
+    ) -> Result<Self, WriteError> {
         metadata.validate()?;
-        let mcap = mcap::WriteOptions::new()
-            .compression(Some(mcap::Compression::Zstd))
-            .compression_level(options.compression_level)
-            // Single-threaded compression: identical inputs give identical bytes.
-            .compression_threads(0)
-            .chunk_size(Some(options.chunk_size_bytes))
-            // Chunks are buffered and written whole: no half-patched chunk after a crash.
-            .disable_seeking(true)
-            .library(LIBRARY)
-            .create(sink)?;
+        let mcap = mcap_options(&options).create(sink)?;
         let mut writer = Self {
             mcap,
             channels: BTreeMap::new(),
@@ -153,7 +168,12 @@ impl<W: Write + Seek> RecordingWriter<W> {
     /// Records a decoded message on its key. Publish time is the envelope's
     /// `publish_time_ns`; `log_time_ns` is the receive time (or the Zenoh timestamp), ns
     /// since the Unix epoch.
-    pub fn write(&mut self, key: &MessageKey, message: &AnyMessage, log_time_ns: u64) -> Result<(), WriteError> {
+    pub fn write(
+        &mut self,
+        key: &MessageKey,
+        message: &AnyMessage,
+        log_time_ns: u64,
+    ) -> Result<(), WriteError> {
         if message.kind() != key.kind {
             return Err(WriteError::KindMismatch {
                 key: key.to_string(),
@@ -168,10 +188,19 @@ impl<W: Write + Seek> RecordingWriter<W> {
     /// Records a payload as received from Zenoh: on its typed channel when the key parses and
     /// the payload decodes as the key's kind (the bytes are kept exactly as received),
     /// otherwise on the key's undecoded channel.
-    pub fn write_received(&mut self, key_expr: &str, payload: &[u8], log_time_ns: u64) -> Result<Received, WriteError> {
+    pub fn write_received(
+        &mut self,
+        key_expr: &str,
+        payload: &[u8],
+        log_time_ns: u64,
+    ) -> Result<Received, WriteError> {
         let decoded = MessageKey::parse(key_expr)
             .map_err(Undecoded::from)
-            .and_then(|key| AnyMessage::decode(key.kind, payload).map(|m| (key, m)).map_err(Undecoded::from));
+            .and_then(|key| {
+                AnyMessage::decode(key.kind, payload)
+                    .map(|m| (key, m))
+                    .map_err(Undecoded::from)
+            });
         match decoded {
             Ok((key, message)) => {
                 self.put_message(&key, &message, payload, log_time_ns)?;
@@ -186,7 +215,12 @@ impl<W: Write + Seek> RecordingWriter<W> {
 
     /// Records a payload byte for byte on the key's schema-less undecoded channel. Publish
     /// time is the payload's `envelope.publish_time_ns` when it can be read, else `log_time_ns`.
-    pub fn write_undecoded(&mut self, key_expr: &str, payload: &[u8], log_time_ns: u64) -> Result<(), WriteError> {
+    pub fn write_undecoded(
+        &mut self,
+        key_expr: &str,
+        payload: &[u8],
+        log_time_ns: u64,
+    ) -> Result<(), WriteError> {
         let channel = self.channel(key_expr, ChannelKind::Undecoded, || None)?;
         let publish = peek_publish_time(payload).unwrap_or(log_time_ns);
         self.put(channel, payload, log_time_ns, publish)?;
@@ -195,9 +229,16 @@ impl<W: Write + Seek> RecordingWriter<W> {
     }
 
     /// Records a Foxglove message (scene, transform) on `topic`; publish time = log time.
-    pub fn write_foxglove<T: FoxgloveSchema>(&mut self, topic: &str, message: &T, log_time_ns: u64) -> Result<(), WriteError> {
-        let payload =
-            serde_json::to_vec(message).map_err(|source| WriteError::Serialize { schema: T::NAME, source })?;
+    pub fn write_foxglove<T: FoxgloveSchema>(
+        &mut self,
+        topic: &str,
+        message: &T,
+        log_time_ns: u64,
+    ) -> Result<(), WriteError> {
+        let payload = serde_json::to_vec(message).map_err(|source| WriteError::Serialize {
+            schema: T::NAME,
+            source,
+        })?;
         let channel = self.channel(topic, ChannelKind::Other(T::NAME.to_owned()), || {
             Some((T::NAME.to_owned(), T::schema_text()))
         })?;
@@ -217,7 +258,12 @@ impl<W: Write + Seek> RecordingWriter<W> {
         if !attachment::valid_file_name(file_name) {
             return Err(WriteError::BadFileName(file_name.to_owned()));
         }
-        self.attach(attachment::config_name(file_name), media_type, bytes, log_time_ns)
+        self.attach(
+            attachment::config_name(file_name),
+            media_type,
+            bytes,
+            log_time_ns,
+        )
     }
 
     /// Attaches a small asset as `assets/<sha256>/<file_name>` and returns its SHA-256
@@ -233,11 +279,20 @@ impl<W: Write + Seek> RecordingWriter<W> {
             return Err(WriteError::BadFileName(file_name.to_owned()));
         }
         if bytes.len() > MAX_ASSET_BYTES {
-            return Err(WriteError::AssetTooLarge { name: file_name.to_owned(), len: bytes.len(), max: MAX_ASSET_BYTES });
+            return Err(WriteError::AssetTooLarge {
+                name: file_name.to_owned(),
+                len: bytes.len(),
+                max: MAX_ASSET_BYTES,
+            });
         }
         let sha256 = attachment::sha256_hex(bytes);
         if self.attached.insert(sha256.clone()) {
-            self.attach(attachment::asset_name(&sha256, file_name), media_type, bytes, log_time_ns)?;
+            self.attach(
+                attachment::asset_name(&sha256, file_name),
+                media_type,
+                bytes,
+                log_time_ns,
+            )?;
         }
         Ok(sha256)
     }
@@ -271,14 +326,28 @@ impl<W: Write + Seek> RecordingWriter<W> {
     ) -> Result<(), WriteError> {
         let kind = key.kind;
         let channel = self.channel(&key.to_string(), ChannelKind::Message(kind), || {
-            Some((kind.schema_name(), same_schemas::schema::json_schema_text(kind)))
+            Some((
+                kind.schema_name(),
+                same_schemas::schema::json_schema_text(kind),
+            ))
         })?;
-        self.put(channel, payload, log_time_ns, message.envelope().publish_time_ns)?;
+        self.put(
+            channel,
+            payload,
+            log_time_ns,
+            message.envelope().publish_time_ns,
+        )?;
         self.stats.messages += 1;
         Ok(())
     }
 
-    fn attach(&mut self, name: String, media_type: &str, bytes: &[u8], log_time_ns: u64) -> Result<(), WriteError> {
+    fn attach(
+        &mut self,
+        name: String,
+        media_type: &str,
+        bytes: &[u8],
+        log_time_ns: u64,
+    ) -> Result<(), WriteError> {
         self.mcap.attach(&mcap::Attachment {
             log_time: log_time_ns,
             create_time: log_time_ns,
@@ -290,9 +359,20 @@ impl<W: Write + Seek> RecordingWriter<W> {
         Ok(())
     }
 
-    fn put(&mut self, channel_id: u16, data: &[u8], log_time: u64, publish_time: u64) -> Result<(), WriteError> {
+    fn put(
+        &mut self,
+        channel_id: u16,
+        data: &[u8],
+        log_time: u64,
+        publish_time: u64,
+    ) -> Result<(), WriteError> {
         let sequence = self.sequences.entry(channel_id).or_insert(0);
-        let header = mcap::records::MessageHeader { channel_id, sequence: *sequence, log_time, publish_time };
+        let header = mcap::records::MessageHeader {
+            channel_id,
+            sequence: *sequence,
+            log_time,
+            publish_time,
+        };
         *sequence = sequence.wrapping_add(1);
         self.mcap.write_to_known_channel(&header, data)?;
         Ok(())
@@ -311,17 +391,34 @@ impl<W: Write + Seek> RecordingWriter<W> {
             return Ok(id);
         }
         let schema_id = match schema() {
-            Some((name, text)) => self.mcap.add_schema(&name, SCHEMA_ENCODING, text.as_bytes())?,
+            Some((name, text)) => self
+                .mcap
+                .add_schema(&name, SCHEMA_ENCODING, text.as_bytes())?,
             None => 0,
         };
         let mut metadata = BTreeMap::new();
         if slot.1 == ChannelKind::Undecoded {
             metadata.insert(UNDECODED_METADATA_KEY.to_owned(), "true".to_owned());
         }
-        let id = self.mcap.add_channel(schema_id, topic, MESSAGE_ENCODING, &metadata)?;
+        let id = self
+            .mcap
+            .add_channel(schema_id, topic, MESSAGE_ENCODING, &metadata)?;
         self.channels.insert(slot, id);
         Ok(id)
     }
+}
+
+/// The MCAP options of every file this crate writes.
+pub(crate) fn mcap_options(options: &WriterOptions) -> mcap::WriteOptions {
+    mcap::WriteOptions::new()
+        .compression(Some(mcap::Compression::Zstd))
+        .compression_level(options.compression_level)
+        // Single-threaded compression: identical inputs give identical bytes.
+        .compression_threads(0)
+        .chunk_size(Some(options.chunk_size_bytes))
+        // Chunks are buffered and written whole: no half-patched chunk after a crash.
+        .disable_seeking(true)
+        .library(LIBRARY)
 }
 
 /// The `envelope.publish_time_ns` of a payload that may not decode.

@@ -16,14 +16,26 @@ use crate::geometry::Pose as SamePose;
 pub enum CdrError {
     #[error("CDR payload of {0} bytes is shorter than the 4-byte encapsulation header")]
     TooShort(usize),
-    #[error("unsupported CDR encapsulation {0:02x} {1:02x} (expected CDR_BE 00 00 or CDR_LE 00 01)")]
+    #[error(
+        "unsupported CDR encapsulation {0:02x} {1:02x} (expected CDR_BE 00 00 or CDR_LE 00 01)"
+    )]
     Encapsulation(u8, u8),
     #[error("CDR {type_name}: {message}")]
-    Codec { type_name: &'static str, message: String },
+    Codec {
+        type_name: &'static str,
+        message: String,
+    },
     #[error("CDR {type_name}: {extra} trailing bytes after the message")]
-    Trailing { type_name: &'static str, extra: usize },
+    Trailing {
+        type_name: &'static str,
+        extra: usize,
+    },
     #[error("CDR {type_name}: field `{field}`: {message}")]
-    Invalid { type_name: &'static str, field: &'static str, message: String },
+    Invalid {
+        type_name: &'static str,
+        field: &'static str,
+        message: String,
+    },
 }
 
 /// A ROS 2 message type with its fully qualified name.
@@ -39,8 +51,10 @@ pub trait RosMessage: Serialize + DeserializeOwned {
 /// Encodes a ROS 2 message as little-endian CDR with its encapsulation header.
 pub fn encode<T: RosMessage>(msg: &T) -> Result<Vec<u8>, CdrError> {
     msg.check()?;
-    let body = cdr_encoding::to_vec::<T, LittleEndian>(msg)
-        .map_err(|e| CdrError::Codec { type_name: T::TYPE_NAME, message: e.to_string() })?;
+    let body = cdr_encoding::to_vec::<T, LittleEndian>(msg).map_err(|e| CdrError::Codec {
+        type_name: T::TYPE_NAME,
+        message: e.to_string(),
+    })?;
     let mut out = Vec::with_capacity(body.len() + 4);
     out.extend_from_slice(&[0x00, 0x01, 0x00, 0x00]);
     out.extend_from_slice(&body);
@@ -53,7 +67,10 @@ pub fn decode<T: RosMessage>(bytes: &[u8]) -> Result<T, CdrError> {
         return Err(CdrError::TooShort(bytes.len()));
     }
     let body = &bytes[4..];
-    let codec = |e: cdr_encoding::Error| CdrError::Codec { type_name: T::TYPE_NAME, message: e.to_string() };
+    let codec = |e: cdr_encoding::Error| CdrError::Codec {
+        type_name: T::TYPE_NAME,
+        message: e.to_string(),
+    };
     let (msg, used) = match (bytes[0], bytes[1]) {
         (0x00, 0x01) => cdr_encoding::from_bytes::<T, LittleEndian>(body).map_err(codec)?,
         (0x00, 0x00) => cdr_encoding::from_bytes::<T, BigEndian>(body).map_err(codec)?,
@@ -62,7 +79,10 @@ pub fn decode<T: RosMessage>(bytes: &[u8]) -> Result<T, CdrError> {
     // CDR pads a message to a multiple of 4 bytes; anything beyond that is not ours.
     let extra = body.len().saturating_sub(used);
     if extra >= 4 {
-        return Err(CdrError::Trailing { type_name: T::TYPE_NAME, extra });
+        return Err(CdrError::Trailing {
+            type_name: T::TYPE_NAME,
+            extra,
+        });
     }
     msg.check()?;
     Ok(msg)
@@ -79,7 +99,10 @@ impl Time {
     /// From nanoseconds since the Unix epoch (saturating at the ROS 2 range).
     pub fn from_ns(ns: u64) -> Self {
         let sec = i32::try_from(ns / 1_000_000_000).unwrap_or(i32::MAX);
-        Self { sec, nanosec: (ns % 1_000_000_000) as u32 }
+        Self {
+            sec,
+            nanosec: (ns % 1_000_000_000) as u32,
+        }
     }
 
     /// Nanoseconds since the Unix epoch (0 for negative times).
@@ -123,8 +146,17 @@ impl From<&SamePose> for Pose {
     fn from(p: &SamePose) -> Self {
         let o = p.orientation;
         Pose {
-            position: Point { x: p.position[0], y: p.position[1], z: p.position[2] },
-            orientation: Quaternion { x: o.x, y: o.y, z: o.z, w: o.w },
+            position: Point {
+                x: p.position[0],
+                y: p.position[1],
+                z: p.position[2],
+            },
+            orientation: Quaternion {
+                x: o.x,
+                y: o.y,
+                z: o.z,
+                w: o.w,
+            },
         }
     }
 }
@@ -134,7 +166,12 @@ impl From<&Pose> for SamePose {
         let o = p.orientation;
         SamePose {
             position: [p.position.x, p.position.y, p.position.z],
-            orientation: crate::Quaternion { x: o.x, y: o.y, z: o.z, w: o.w },
+            orientation: crate::Quaternion {
+                x: o.x,
+                y: o.y,
+                z: o.z,
+                w: o.w,
+            },
         }
     }
 }
@@ -180,17 +217,33 @@ impl Image {
 impl RosMessage for Image {
     const TYPE_NAME: &'static str = "sensor_msgs/msg/Image";
     fn check(&self) -> Result<(), CdrError> {
-        let invalid = |field, message: String| CdrError::Invalid { type_name: Self::TYPE_NAME, field, message };
-        let bpp = self
-            .bytes_per_pixel()
-            .ok_or_else(|| invalid("encoding", format!("unsupported encoding `{}`", self.encoding)))?;
+        let invalid = |field, message: String| CdrError::Invalid {
+            type_name: Self::TYPE_NAME,
+            field,
+            message,
+        };
+        let bpp = self.bytes_per_pixel().ok_or_else(|| {
+            invalid(
+                "encoding",
+                format!("unsupported encoding `{}`", self.encoding),
+            )
+        })?;
         let min_step = u64::from(self.width) * u64::from(bpp);
         if u64::from(self.step) < min_step {
-            return Err(invalid("step", format!("{} is less than width x {bpp} = {min_step}", self.step)));
+            return Err(invalid(
+                "step",
+                format!("{} is less than width x {bpp} = {min_step}", self.step),
+            ));
         }
         let expected = u64::from(self.step) * u64::from(self.height);
         if self.data.len() as u64 != expected {
-            return Err(invalid("data", format!("{} bytes, expected step x height = {expected}", self.data.len())));
+            return Err(invalid(
+                "data",
+                format!(
+                    "{} bytes, expected step x height = {expected}",
+                    self.data.len()
+                ),
+            ));
         }
         Ok(())
     }
@@ -241,7 +294,14 @@ impl CameraInfo {
 impl RosMessage for CameraInfo {
     const TYPE_NAME: &'static str = "sensor_msgs/msg/CameraInfo";
     fn check(&self) -> Result<(), CdrError> {
-        if self.k.iter().chain(&self.r).chain(&self.p).chain(&self.d).any(|x| !x.is_finite()) {
+        if self
+            .k
+            .iter()
+            .chain(&self.r)
+            .chain(&self.p)
+            .chain(&self.d)
+            .any(|x| !x.is_finite())
+        {
             return Err(CdrError::Invalid {
                 type_name: Self::TYPE_NAME,
                 field: "k",

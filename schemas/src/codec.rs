@@ -19,20 +19,23 @@ pub fn encode<M: Message>(message: &M) -> Result<Vec<u8>, ValidationError> {
 pub fn decode<M: Message>(bytes: &[u8]) -> Result<M, DecodeError> {
     let kind = M::KIND.as_str();
     let mut de = serde_json::Deserializer::from_slice(bytes);
-    let message: M = serde_path_to_error::deserialize(&mut de).map_err(|e| DecodeError::Malformed {
-        kind,
-        field: match e.path().to_string() {
-            p if p == "." => "<root>".to_owned(),
-            p => p,
-        },
-        message: e.inner().to_string(),
-    })?;
+    let message: M =
+        serde_path_to_error::deserialize(&mut de).map_err(|e| DecodeError::Malformed {
+            kind,
+            field: match e.path().to_string() {
+                p if p == "." => "<root>".to_owned(),
+                p => p,
+            },
+            message: e.inner().to_string(),
+        })?;
     de.end().map_err(|e| DecodeError::Malformed {
         kind,
         field: "<root>".into(),
         message: e.to_string(),
     })?;
-    message.validate().map_err(|error| DecodeError::Invalid { kind, error })?;
+    message
+        .validate()
+        .map_err(|error| DecodeError::Invalid { kind, error })?;
     Ok(message)
 }
 

@@ -37,7 +37,9 @@ impl Validate for Producer {
 }
 
 /// The kind of a versioned asset.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize, JsonSchema)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize, JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum AssetKind {
     /// The ARI organ and skeleton prior.
@@ -53,7 +55,9 @@ pub enum AssetKind {
 }
 
 /// One asset used to compute a message, pinned by content hash.
-#[derive(Debug, Clone, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize, JsonSchema)]
+#[derive(
+    Debug, Clone, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize, JsonSchema,
+)]
 pub struct AssetRef {
     pub kind: AssetKind,
     /// Asset name, for example `all-minilm-l6-v2`.
@@ -74,7 +78,10 @@ impl Validate for AssetRef {
 
 /// Checks a lowercase hex SHA-256 digest.
 pub fn check_sha256(s: &str) -> Result<(), ValidationError> {
-    if s.len() == 64 && s.bytes().all(|c| c.is_ascii_digit() || (b'a'..=b'f').contains(&c)) {
+    if s.len() == 64
+        && s.bytes()
+            .all(|c| c.is_ascii_digit() || (b'a'..=b'f').contains(&c))
+    {
         Ok(())
     } else {
         Err(ValidationError::new(Violation::Other(
@@ -143,7 +150,9 @@ impl Envelope {
 impl Validate for Envelope {
     fn validate(&self) -> Result<(), ValidationError> {
         validate::count(self.parents.len(), limits::MAX_LIST).map_err(|e| e.in_field("parents"))?;
-        self.producer.validate().map_err(|e| e.in_field("producer"))?;
+        self.producer
+            .validate()
+            .map_err(|e| e.in_field("producer"))?;
         validate::each(&self.assets, limits::MAX_LIST).map_err(|e| e.in_field("assets"))?;
         validate::count(self.latencies.len(), limits::MAX_LIST)
             .map_err(|e| e.in_field("latencies"))?;

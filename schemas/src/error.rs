@@ -55,7 +55,10 @@ pub struct ValidationError {
 impl ValidationError {
     /// An error on the value itself; the caller adds the field names on the way out.
     pub fn new(violation: Violation) -> Self {
-        Self { path: Vec::new(), violation }
+        Self {
+            path: Vec::new(),
+            violation,
+        }
     }
 
     /// An error on the named field of the value.
@@ -95,7 +98,11 @@ impl ValidationError {
                 }
             }
         }
-        if out.is_empty() { "<root>".to_owned() } else { out }
+        if out.is_empty() {
+            "<root>".to_owned()
+        } else {
+            out
+        }
     }
 }
 
@@ -130,7 +137,9 @@ impl DecodeError {
 /// Why a key expression could not be built or parsed.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum KeyError {
-    #[error("`{0}` is not a valid id: use 1-64 characters of [A-Za-z0-9_.-], starting with a letter or digit")]
+    #[error(
+        "`{0}` is not a valid id: use 1-64 characters of [A-Za-z0-9_.-], starting with a letter or digit"
+    )]
     BadId(String),
     #[error("`{0}` is not a SAMe key expression (expected same/v1/<site>/<bed>/<session>/<kind>)")]
     BadKey(String),

@@ -8,7 +8,10 @@ use crate::*;
 
 /// The producer stamped on examples.
 pub fn producer() -> Producer {
-    Producer { name: "same-examples".into(), version: env!("CARGO_PKG_VERSION").into() }
+    Producer {
+        name: "same-examples".into(),
+        version: env!("CARGO_PKG_VERSION").into(),
+    }
 }
 
 /// A fixed example route: site `site-a`, bed `bed-1`, session `sess-0001`.
@@ -33,7 +36,10 @@ fn envelope(route: &Route, n: u32) -> Envelope {
             sha256: "0".repeat(64),
         }],
         publish_time_ns: 1_765_000_000_000_000_000 + u64::from(n),
-        latencies: vec![StageLatency { stage: "example".into(), duration_ns: 1000 }],
+        latencies: vec![StageLatency {
+            stage: "example".into(),
+            duration_ns: 1000,
+        }],
     }
 }
 
@@ -42,18 +48,33 @@ fn envelope(route: &Route, n: u32) -> Envelope {
 pub fn tetrahedron(frame: Frame, center: Vec3, size: f32) -> Mesh {
     let s = size / 2.0;
     let c = center.map(|x| x as f32);
-    let dirs: [[f32; 3]; 4] = [[1.0, 1.0, 1.0], [1.0, -1.0, -1.0], [-1.0, 1.0, -1.0], [-1.0, -1.0, 1.0]];
+    let dirs: [[f32; 3]; 4] = [
+        [1.0, 1.0, 1.0],
+        [1.0, -1.0, -1.0],
+        [-1.0, 1.0, -1.0],
+        [-1.0, -1.0, 1.0],
+    ];
     let inv = 1.0 / 3.0_f32.sqrt();
     Mesh {
         frame,
-        vertices: dirs.iter().map(|d| [c[0] + s * d[0], c[1] + s * d[1], c[2] + s * d[2]]).collect(),
+        vertices: dirs
+            .iter()
+            .map(|d| [c[0] + s * d[0], c[1] + s * d[1], c[2] + s * d[2]])
+            .collect(),
         triangles: vec![[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]],
-        normals: Some(dirs.iter().map(|d| [d[0] * inv, d[1] * inv, d[2] * inv]).collect()),
+        normals: Some(
+            dirs.iter()
+                .map(|d| [d[0] * inv, d[1] * inv, d[2] * inv])
+                .collect(),
+        ),
     }
 }
 
 fn sender(role: SenderRole) -> Sender {
-    Sender { role, id: AgentId::new("agent-example").expect("valid id") }
+    Sender {
+        role,
+        id: AgentId::new("agent-example").expect("valid id"),
+    }
 }
 
 fn acs() -> Transform {
@@ -97,15 +118,24 @@ pub fn example(kind: MessageKind, route: &Route) -> AnyMessage {
             primary: TargetSpec {
                 organ: OrganKey::new("gallbladder").expect("known organ"),
                 locations: vec![
-                    RankedLocation { location: loc("fundus"), score: 0.6 },
-                    RankedLocation { location: LocationKey::WHOLE, score: 0.4 },
+                    RankedLocation {
+                        location: loc("fundus"),
+                        score: 0.6,
+                    },
+                    RankedLocation {
+                        location: LocationKey::WHOLE,
+                        score: 0.4,
+                    },
                 ],
                 task: TaskType::Localization,
                 confidence: 0.8,
             },
             secondary: vec![TargetSpec {
                 organ: liver(),
-                locations: vec![RankedLocation { location: loc("gallbladder_fossa"), score: 1.0 }],
+                locations: vec![RankedLocation {
+                    location: loc("gallbladder_fossa"),
+                    score: 1.0,
+                }],
                 task: TaskType::Screening,
                 confidence: 0.3,
             }],
@@ -140,12 +170,24 @@ pub fn example(kind: MessageKind, route: &Route) -> AnyMessage {
                     height: h,
                     data: Bytes([1000u16.to_le_bytes(); 12].concat()),
                 },
-                intrinsics: Intrinsics { width: w, height: h, fx: 3.0, fy: 3.0, cx: 2.0, cy: 1.5 },
+                intrinsics: Intrinsics {
+                    width: w,
+                    height: h,
+                    fx: 3.0,
+                    fy: 3.0,
+                    cx: 2.0,
+                    cy: 1.5,
+                },
                 camera_to_robot_base: Some(Transform {
                     parent: Frame::RobotBase,
                     child: Frame::Camera,
                     translation: [0.5, 0.0, 1.2],
-                    rotation: Quaternion { x: 1.0, y: 0.0, z: 0.0, w: 0.0 },
+                    rotation: Quaternion {
+                        x: 1.0,
+                        y: 0.0,
+                        z: 0.0,
+                        w: 0.0,
+                    },
                 }),
                 synthetic: true,
             }
@@ -158,7 +200,11 @@ pub fn example(kind: MessageKind, route: &Route) -> AnyMessage {
             source: ObservationSource::Synthetic,
             camera_message: None,
             image_size: Some([640, 480]),
-            keypoints_2d: vec![Keypoint2d { name: KeypointName::Nose, uv: [320.0, 100.0], confidence: 0.9 }],
+            keypoints_2d: vec![Keypoint2d {
+                name: KeypointName::Nose,
+                uv: [320.0, 100.0],
+                confidence: 0.9,
+            }],
             keypoints_3d: vec![
                 Keypoint3d {
                     name: KeypointName::LeftHip,
@@ -173,7 +219,9 @@ pub fn example(kind: MessageKind, route: &Route) -> AnyMessage {
                     depth: DepthStatus::Missing,
                 },
             ],
-            skin: Some(SkinSurface::Mesh { mesh: tetrahedron(Frame::World, [0.0, 0.3, 1.0], 0.3) }),
+            skin: Some(SkinSurface::Mesh {
+                mesh: tetrahedron(Frame::World, [0.0, 0.3, 1.0], 0.3),
+            }),
             synthetic: true,
         }
         .into(),
@@ -208,7 +256,12 @@ pub fn example(kind: MessageKind, route: &Route) -> AnyMessage {
                 posed_rig: rig(Frame::World),
                 skin: tetrahedron(Frame::World, [0.0, 0.3, 1.0], 0.3),
                 acs: acs(),
-                fit: FitQuality { keypoint_rmse_m: Some(0.008), skin_rmse_m: None, iterations: 12, converged: true },
+                fit: FitQuality {
+                    keypoint_rmse_m: Some(0.008),
+                    skin_rmse_m: None,
+                    iterations: 12,
+                    converged: true,
+                },
                 synthetic: true,
             }
             .into()
@@ -227,13 +280,22 @@ pub fn example(kind: MessageKind, route: &Route) -> AnyMessage {
                 sigma2_pos: [2e-4, 3e-4, 1e-4],
                 sigma2_scale: [0.01, 0.01, 0.01],
                 landmarks: vec![
-                    Landmark { location: LocationKey::WHOLE, position: [-0.08, 0.25, 1.02] },
-                    Landmark { location: loc("porta_hepatis"), position: [-0.05, 0.22, 1.0] },
+                    Landmark {
+                        location: LocationKey::WHOLE,
+                        position: [-0.08, 0.25, 1.02],
+                    },
+                    Landmark {
+                        location: loc("porta_hepatis"),
+                        position: [-0.05, 0.22, 1.0],
+                    },
                 ],
                 prior_real_subjects: 4,
                 single_subject_prior: false,
             }],
-            bones: vec![BoneState { bone: "rib_cage".into(), mesh: tetrahedron(Frame::World, [0.0, 0.3, 1.0], 0.25) }],
+            bones: vec![BoneState {
+                bone: "rib_cage".into(),
+                mesh: tetrahedron(Frame::World, [0.0, 0.3, 1.0], 0.25),
+            }],
             synthetic: true,
         }
         .into(),
@@ -245,7 +307,12 @@ pub fn example(kind: MessageKind, route: &Route) -> AnyMessage {
                 ray: [0.0, 0.0, -1.0],
                 pose: Pose {
                     position: [-0.08, 0.25, 1.13],
-                    orientation: Quaternion { x: 1.0, y: 0.0, z: 0.0, w: 0.0 },
+                    orientation: Quaternion {
+                        x: 1.0,
+                        y: 0.0,
+                        z: 0.0,
+                        w: 0.0,
+                    },
                 },
                 pose_robot_base: None,
                 tilt_rad: 0.0,
@@ -299,10 +366,17 @@ pub fn example(kind: MessageKind, route: &Route) -> AnyMessage {
             candidate_rank: 1,
             executed_pose: FramedPose {
                 frame: Frame::World,
-                pose: Pose { position: [-0.08, 0.25, 1.13], orientation: Quaternion::IDENTITY },
+                pose: Pose {
+                    position: [-0.08, 0.25, 1.13],
+                    orientation: Quaternion::IDENTITY,
+                },
             },
             contact_force_n: Some(4.5),
-            verdict: ViewVerdict { organ_seen: true, anatomy_match: Some(true), image_quality: ImageQuality::Good },
+            verdict: ViewVerdict {
+                organ_seen: true,
+                anatomy_match: Some(true),
+                image_quality: ImageQuality::Good,
+            },
             verdict_source: VerdictSource::Scripted,
             ultrasound_frame: None,
         }
@@ -336,5 +410,8 @@ pub fn example(kind: MessageKind, route: &Route) -> AnyMessage {
 
 /// Every kind's example, in pipeline order.
 pub fn all(route: &Route) -> Vec<AnyMessage> {
-    MessageKind::ALL.iter().map(|&k| example(k, route)).collect()
+    MessageKind::ALL
+        .iter()
+        .map(|&k| example(k, route))
+        .collect()
 }

@@ -67,7 +67,12 @@ pub struct Quaternion {
 
 impl Quaternion {
     /// The identity rotation.
-    pub const IDENTITY: Quaternion = Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 1.0 };
+    pub const IDENTITY: Quaternion = Quaternion {
+        x: 0.0,
+        y: 0.0,
+        z: 0.0,
+        w: 1.0,
+    };
 
     /// The quaternion's Euclidean norm.
     pub fn norm(&self) -> f64 {
@@ -96,7 +101,9 @@ pub struct Pose {
 impl Validate for Pose {
     fn validate(&self) -> Result<(), ValidationError> {
         validate::point(&self.position).map_err(|e| e.in_field("position"))?;
-        self.orientation.validate().map_err(|e| e.in_field("orientation"))
+        self.orientation
+            .validate()
+            .map_err(|e| e.in_field("orientation"))
     }
 }
 
@@ -175,7 +182,10 @@ impl Validate for Mesh {
             if normals.len() != nv {
                 return Err(ValidationError::at(
                     "normals",
-                    Violation::LengthMismatch { found: normals.len(), expected: nv },
+                    Violation::LengthMismatch {
+                        found: normals.len(),
+                        expected: nv,
+                    },
                 ));
             }
             for (i, n) in normals.iter().enumerate() {
@@ -196,7 +206,8 @@ pub struct BlobRef {
 
 impl Validate for BlobRef {
     fn validate(&self) -> Result<(), ValidationError> {
-        validate::non_empty_text(&self.uri, limits::MAX_TEXT_BYTES).map_err(|e| e.in_field("uri"))?;
+        validate::non_empty_text(&self.uri, limits::MAX_TEXT_BYTES)
+            .map_err(|e| e.in_field("uri"))?;
         crate::envelope::check_sha256(&self.sha256).map_err(|e| e.in_field("sha256"))
     }
 }

@@ -25,9 +25,10 @@ pub fn is_valid_id(s: &str) -> bool {
     let b = s.as_bytes();
     s == NOT_APPLICABLE
         || !b.is_empty()
-        && b.len() <= MAX_ID_LEN
-        && b[0].is_ascii_alphanumeric()
-        && b.iter().all(|c| c.is_ascii_alphanumeric() || matches!(c, b'_' | b'.' | b'-'))
+            && b.len() <= MAX_ID_LEN
+            && b[0].is_ascii_alphanumeric()
+            && b.iter()
+                .all(|c| c.is_ascii_alphanumeric() || matches!(c, b'_' | b'.' | b'-'))
 }
 
 macro_rules! id_type {

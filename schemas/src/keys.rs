@@ -53,12 +53,23 @@ pub struct MessageKey {
 impl MessageKey {
     /// A live key.
     pub fn new(site: SiteId, bed: BedId, session: SessionId, kind: MessageKind) -> Self {
-        Self { namespace: Namespace::Live, site, bed, session, kind }
+        Self {
+            namespace: Namespace::Live,
+            site,
+            bed,
+            session,
+            kind,
+        }
     }
 
     /// The key of a message's route and kind.
     pub fn for_route(route: &crate::Route, kind: MessageKind) -> Self {
-        Self::new(route.site.clone(), route.bed.clone(), route.session.clone(), kind)
+        Self::new(
+            route.site.clone(),
+            route.bed.clone(),
+            route.session.clone(),
+            kind,
+        )
     }
 
     /// The same key in another namespace.
@@ -101,7 +112,15 @@ impl MessageKey {
 
 impl fmt::Display for MessageKey {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}/{}/{}/{}/{}", self.namespace.prefix(), self.site, self.bed, self.session, self.kind)
+        write!(
+            f,
+            "{}/{}/{}/{}/{}",
+            self.namespace.prefix(),
+            self.site,
+            self.bed,
+            self.session,
+            self.kind
+        )
     }
 }
 
@@ -123,12 +142,19 @@ impl KeyFilter {
 
     /// Every message of one kind: `same/v1/*/*/*/<kind>`.
     pub fn kind(kind: MessageKind) -> Self {
-        Self { kind: Some(kind), ..Self::default() }
+        Self {
+            kind: Some(kind),
+            ..Self::default()
+        }
     }
 
     /// Every message of one bed: `same/v1/<site>/<bed>/*/*`, narrowed by [`Self::of_kind`].
     pub fn bed(site: SiteId, bed: BedId) -> Self {
-        Self { site: Some(site), bed: Some(bed), ..Self::default() }
+        Self {
+            site: Some(site),
+            bed: Some(bed),
+            ..Self::default()
+        }
     }
 
     /// Narrows to one kind.
@@ -164,7 +190,11 @@ impl KeyFilter {
 
 impl fmt::Display for KeyFilter {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        if self.site.is_none() && self.bed.is_none() && self.session.is_none() && self.kind.is_none() {
+        if self.site.is_none()
+            && self.bed.is_none()
+            && self.session.is_none()
+            && self.kind.is_none()
+        {
             return write!(f, "{}/**", self.namespace.prefix());
         }
         let part = |o: Option<&str>| o.unwrap_or("*").to_owned();
@@ -205,7 +235,9 @@ pub fn status_of_role(role: AgentRole) -> String {
 
 /// Parses the agent id out of a liveliness or status key.
 pub fn agent_of_key(key: &str) -> Option<(AgentRole, AgentId)> {
-    let rest = key.strip_prefix("same/alive/v1/").or_else(|| key.strip_prefix("same/status/v1/"))?;
+    let rest = key
+        .strip_prefix("same/alive/v1/")
+        .or_else(|| key.strip_prefix("same/status/v1/"))?;
     let (role, agent) = rest.split_once('/')?;
     let role = serde_json::from_value(serde_json::Value::String(role.to_owned())).ok()?;
     Some((role, agent.parse().ok()?))

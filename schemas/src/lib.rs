@@ -12,8 +12,8 @@ pub mod bytes;
 pub mod cdr;
 pub mod codec;
 pub mod envelope;
-pub mod examples;
 pub mod error;
+pub mod examples;
 pub mod geometry;
 pub mod ids;
 pub mod keys;
@@ -32,7 +32,7 @@ pub use geometry::{BlobRef, Frame, FramedPose, Mat3, Mesh, Pose, Quaternion, Tra
 pub use ids::{AgentId, BedId, ComplaintId, MessageId, SessionId, SiteId};
 pub use keys::{KeyFilter, MessageKey, Namespace};
 pub use kind::MessageKind;
-pub use message::{AnyMessage, Message, SCHEMA_VERSION};
+pub use message::{AnyMessage, Decoded, Message, SCHEMA_VERSION};
 pub use messages::*;
 pub use validate::Validate;
 pub use vocab::{LabelSource, LocationKey, OrganKey};

@@ -28,11 +28,17 @@ pub trait Message:
 }
 
 /// Checks the fields every message shares: the schema version and the envelope.
-pub(crate) fn validate_header(schema_version: u32, envelope: &Envelope) -> Result<(), ValidationError> {
+pub(crate) fn validate_header(
+    schema_version: u32,
+    envelope: &Envelope,
+) -> Result<(), ValidationError> {
     if schema_version != SCHEMA_VERSION {
         return Err(ValidationError::at(
             "schema_version",
-            Violation::SchemaVersion { found: schema_version, supported: SCHEMA_VERSION },
+            Violation::SchemaVersion {
+                found: schema_version,
+                supported: SCHEMA_VERSION,
+            },
         ));
     }
     envelope.validate().map_err(|e| e.in_field("envelope"))
@@ -129,4 +135,38 @@ messages! {
     Outcome => Outcome,
     Status => AgentStatus,
     Error => ErrorReport,
+}
+
+/// A payload type that can be decoded given the kind named by its key: each message type
+/// (which checks that the kind is its own) and [`AnyMessage`].
+pub trait Decoded: Sized + Send + 'static {
+    /// Decodes and validates a payload that arrived on a key of `kind`.
+    fn decode_kind(kind: MessageKind, bytes: &[u8]) -> Result<Self, crate::DecodeError>;
+    /// The decoded message's envelope.
+    fn envelope_of(&self) -> &Envelope;
+}
+
+impl<M: Message> Decoded for M {
+    fn decode_kind(kind: MessageKind, bytes: &[u8]) -> Result<Self, crate::DecodeError> {
+        if kind != M::KIND {
+            return Err(crate::DecodeError::Malformed {
+                kind: M::KIND.as_str(),
+                field: "<key>".into(),
+                message: format!("a `{kind}` key cannot carry a `{}` message", M::KIND),
+            });
+        }
+        crate::codec::decode(bytes)
+    }
+    fn envelope_of(&self) -> &Envelope {
+        self.envelope()
+    }
+}
+
+impl Decoded for AnyMessage {
+    fn decode_kind(kind: MessageKind, bytes: &[u8]) -> Result<Self, crate::DecodeError> {
+        AnyMessage::decode(kind, bytes)
+    }
+    fn envelope_of(&self) -> &Envelope {
+        self.envelope()
+    }
 }

@@ -35,14 +35,22 @@ pub fn count(len: usize, max: usize) -> Result<(), ValidationError> {
 
 /// A finite number.
 pub fn finite(x: f64) -> Result<(), ValidationError> {
-    if x.is_finite() { Ok(()) } else { Err(ValidationError::new(Violation::NonFinite)) }
+    if x.is_finite() {
+        Ok(())
+    } else {
+        Err(ValidationError::new(Violation::NonFinite))
+    }
 }
 
 /// A finite number within `[min, max]`.
 pub fn in_range(x: f64, min: f64, max: f64) -> Result<(), ValidationError> {
     finite(x)?;
     if x < min || x > max {
-        return Err(ValidationError::new(Violation::OutOfRange { value: x, min, max }));
+        return Err(ValidationError::new(Violation::OutOfRange {
+            value: x,
+            min,
+            max,
+        }));
     }
     Ok(())
 }
@@ -76,7 +84,10 @@ pub fn unit(v: &[f64; 3]) -> Result<(), ValidationError> {
 /// A text of at most `max` bytes.
 pub fn text(s: &str, max: usize) -> Result<(), ValidationError> {
     if s.len() > max {
-        return Err(ValidationError::new(Violation::TooLong { len: s.len(), max }));
+        return Err(ValidationError::new(Violation::TooLong {
+            len: s.len(),
+            max,
+        }));
     }
     Ok(())
 }
@@ -94,7 +105,11 @@ pub fn covariance(m: &[[f64; 3]; 3]) -> Result<(), ValidationError> {
     for (i, row) in m.iter().enumerate() {
         finite_all(row).map_err(|e| e.in_index(i))?;
     }
-    let scale = m.iter().flatten().fold(0.0_f64, |a, x| a.max(x.abs())).max(1e-30);
+    let scale = m
+        .iter()
+        .flatten()
+        .fold(0.0_f64, |a, x| a.max(x.abs()))
+        .max(1e-30);
     let tol = 1e-9 * scale;
     let sym = (0..3).all(|i| (0..3).all(|j| (m[i][j] - m[j][i]).abs() <= tol));
     // Sylvester's criterion on the leading minors, relaxed for semi-definiteness.

@@ -2,7 +2,8 @@
 //! dataset label names to organ keys.
 //!
 //! Organ keys are the `organ_key` column of the semantic prior's `organs.tsv`; location keys
-//! are the bare part after the dot in `locations.tsv`. Both tables are compiled in from
+//! are the bare part after the dot in `locations.tsv`, extended for the broad organs by
+//! `locations_extra.tsv` (each row with its source). Both tables are compiled in from
 //! `schemas/data/`, so no run-time file is needed.
 
 use std::borrow::Cow;
@@ -20,6 +21,9 @@ pub const CENTROID_ALIAS: &str = "centroid";
 
 const ORGANS_TSV: &str = include_str!("../data/organs.tsv");
 const LOCATIONS_TSV: &str = include_str!("../data/locations.tsv");
+/// Locations of the broad organs that `locations.tsv` leaves empty (joint, tendon,
+/// lymph_node, ...), one cited source per row: `organ_key, location_key, label, source`.
+pub const LOCATIONS_EXTRA_TSV: &str = include_str!("../data/locations_extra.tsv");
 const LABEL_MAP_TSV: &str = include_str!("../data/label_map.tsv");
 
 /// One row of the organ vocabulary.
@@ -66,7 +70,10 @@ struct Vocabulary {
 }
 
 fn rows(tsv: &'static str) -> impl Iterator<Item = Vec<&'static str>> {
-    tsv.lines().skip(1).filter(|l| !l.trim().is_empty()).map(|l| l.split('\t').collect())
+    tsv.lines()
+        .skip(1)
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| l.split('\t').collect())
 }
 
 static VOCAB: LazyLock<Vocabulary> = LazyLock::new(|| {
@@ -82,7 +89,7 @@ static VOCAB: LazyLock<Vocabulary> = LazyLock::new(|| {
             locations: vec![WHOLE],
         });
     }
-    for r in rows(LOCATIONS_TSV) {
+    for r in rows(LOCATIONS_TSV).chain(rows(LOCATIONS_EXTRA_TSV)) {
         if let Some(&i) = index.get(r[0])
             && r[1] != WHOLE
             && !organs[i].locations.contains(&r[1])
@@ -96,7 +103,11 @@ static VOCAB: LazyLock<Vocabulary> = LazyLock::new(|| {
             labels.entry((src, r[1])).or_default().push(organ.0);
         }
     }
-    Vocabulary { organs, index, labels }
+    Vocabulary {
+        organs,
+        index,
+        labels,
+    }
 });
 
 /// All organs of the vocabulary, in table order.
@@ -204,7 +215,9 @@ impl LocationKey {
         let ok = !key.is_empty()
             && key.len() <= 64
             && key.as_bytes()[0].is_ascii_lowercase()
-            && key.bytes().all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == b'_');
+            && key
+                .bytes()
+                .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == b'_');
         ok.then(|| Self(Cow::Owned(key.to_owned())))
     }
 

@@ -3,7 +3,9 @@
 
 use proptest::prelude::*;
 use same_schemas::cdr;
-use same_schemas::{AnyMessage, DecodeError, Envelope, ErrorReport, MessageKind, Validate, codec, examples};
+use same_schemas::{
+    AnyMessage, DecodeError, Envelope, ErrorReport, MessageKind, Validate, codec, examples,
+};
 use serde_json::Value;
 
 fn kind_strategy() -> impl Strategy<Value = MessageKind> {

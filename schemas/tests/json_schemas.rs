@@ -32,6 +32,9 @@ fn checked_in_schemas_match_the_types() {
 #[test]
 fn schemas_name_the_organ_whitelist() {
     let text = schema::json_schema_text(MessageKind::Target);
-    assert!(text.contains("\"kidney_right\""), "the organ enum is in the schema");
+    assert!(
+        text.contains("\"kidney_right\""),
+        "the organ enum is in the schema"
+    );
     assert!(text.contains("schema_version"));
 }

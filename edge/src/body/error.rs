@@ -15,7 +15,11 @@ pub enum BodyError {
     },
     /// A MakeHuman source file is malformed.
     #[error("{path}:{line}: {reason}")]
-    Source { path: PathBuf, line: usize, reason: String },
+    Source {
+        path: PathBuf,
+        line: usize,
+        reason: String,
+    },
     /// A JSON source file does not have the expected structure.
     #[error("{path}: {source}")]
     Json {
@@ -31,7 +35,11 @@ pub enum BodyError {
     Asset(String),
     /// A macro parameter is outside the range the model supports.
     #[error("macro parameter `{field}` = {value}: {reason}")]
-    Macro { field: &'static str, value: f64, reason: &'static str },
+    Macro {
+        field: &'static str,
+        value: f64,
+        reason: &'static str,
+    },
     /// A pose does not match the rig.
     #[error("pose: {0}")]
     Pose(String),
@@ -46,6 +54,9 @@ pub enum BodyError {
 impl BodyError {
     /// Wraps an I/O error with the path it concerns.
     pub(crate) fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
-        BodyError::Io { path: path.into(), source }
+        BodyError::Io {
+            path: path.into(),
+            source,
+        }
     }
 }

@@ -57,7 +57,9 @@ fn check_rotation(r: &Mat3) -> Result<(), ValidationError> {
             let dot: f64 = (0..3).map(|k| r[i][k] * r[j][k]).sum();
             let want = if i == j { 1.0 } else { 0.0 };
             if (dot - want).abs() > tol {
-                return Err(ValidationError::new(Violation::Other("not an orthonormal matrix".into())));
+                return Err(ValidationError::new(Violation::Other(
+                    "not an orthonormal matrix".into(),
+                )));
             }
         }
     }
@@ -65,7 +67,9 @@ fn check_rotation(r: &Mat3) -> Result<(), ValidationError> {
         - r[0][1] * (r[1][0] * r[2][2] - r[1][2] * r[2][0])
         + r[0][2] * (r[1][0] * r[2][1] - r[1][1] * r[2][0]);
     if (det - 1.0).abs() > tol {
-        return Err(ValidationError::new(Violation::Other(format!("determinant {det}, not a rotation"))));
+        return Err(ValidationError::new(Violation::Other(format!(
+            "determinant {det}, not a rotation"
+        ))));
     }
     Ok(())
 }
@@ -81,7 +85,8 @@ impl Validate for OrganState {
     fn validate(&self) -> Result<(), ValidationError> {
         if let Some(mesh) = &self.mesh {
             mesh.validate().map_err(|e| e.in_field("mesh"))?;
-            expect_frame(mesh.frame, Frame::World).map_err(|e| e.in_field("frame").in_field("mesh"))?;
+            expect_frame(mesh.frame, Frame::World)
+                .map_err(|e| e.in_field("frame").in_field("mesh"))?;
         }
         validate::point(&self.centroid).map_err(|e| e.in_field("centroid"))?;
         for (i, x) in self.log_scale.iter().enumerate() {
@@ -91,7 +96,8 @@ impl Validate for OrganState {
         validate::covariance(&self.sigma_dc).map_err(|e| e.in_field("sigma_dc"))?;
         non_negative(&self.sigma2_pos).map_err(|e| e.in_field("sigma2_pos"))?;
         non_negative(&self.sigma2_scale).map_err(|e| e.in_field("sigma2_scale"))?;
-        validate::count(self.landmarks.len(), limits::MAX_LANDMARKS).map_err(|e| e.in_field("landmarks"))?;
+        validate::count(self.landmarks.len(), limits::MAX_LANDMARKS)
+            .map_err(|e| e.in_field("landmarks"))?;
         for (i, l) in self.landmarks.iter().enumerate() {
             let at = |e: ValidationError| e.in_index(i).in_field("landmarks");
             if !self.organ.has_location(&l.location) {
@@ -122,12 +128,22 @@ impl Validate for OrganState {
 /// `costal_cartilage`, or a finer key `rib_{left,right}_{1..12}`, `vertebra_{c1..c7,t1..t12,l1..l5}`,
 /// `hip_{left,right}`, `femur_{left,right}`.
 pub fn is_bone_key(key: &str) -> bool {
-    const COARSE: [&str; 6] = ["rib_cage", "sternum", "spine", "pelvis", "sacrum", "costal_cartilage"];
+    const COARSE: [&str; 6] = [
+        "rib_cage",
+        "sternum",
+        "spine",
+        "pelvis",
+        "sacrum",
+        "costal_cartilage",
+    ];
     if COARSE.contains(&key) {
         return true;
     }
     let numbered = |rest: &str, max: u32| rest.parse::<u32>().is_ok_and(|n| (1..=max).contains(&n));
-    if let Some(rest) = key.strip_prefix("rib_left_").or_else(|| key.strip_prefix("rib_right_")) {
+    if let Some(rest) = key
+        .strip_prefix("rib_left_")
+        .or_else(|| key.strip_prefix("rib_right_"))
+    {
         return numbered(rest, 12);
     }
     if let Some(rest) = key.strip_prefix("vertebra_") {
@@ -152,10 +168,14 @@ pub struct BoneState {
 impl Validate for BoneState {
     fn validate(&self) -> Result<(), ValidationError> {
         if !is_bone_key(&self.bone) {
-            return Err(ValidationError::at("bone", Violation::Other(format!("`{}` is not a bone key", self.bone))));
+            return Err(ValidationError::at(
+                "bone",
+                Violation::Other(format!("`{}` is not a bone key", self.bone)),
+            ));
         }
         self.mesh.validate().map_err(|e| e.in_field("mesh"))?;
-        expect_frame(self.mesh.frame, Frame::World).map_err(|e| e.in_field("frame").in_field("mesh"))
+        expect_frame(self.mesh.frame, Frame::World)
+            .map_err(|e| e.in_field("frame").in_field("mesh"))
     }
 }
 

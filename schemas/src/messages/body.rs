@@ -80,7 +80,9 @@ impl Validate for Rig {
             }
             validate::point(&j.head).map_err(|e| at(e.in_field("head")))?;
             validate::point(&j.tail).map_err(|e| at(e.in_field("tail")))?;
-            j.orientation.validate().map_err(|e| at(e.in_field("orientation")))?;
+            j.orientation
+                .validate()
+                .map_err(|e| at(e.in_field("orientation")))?;
         }
         Ok(())
     }
@@ -99,7 +101,10 @@ pub struct FitQuality {
 
 impl Validate for FitQuality {
     fn validate(&self) -> Result<(), ValidationError> {
-        for (name, v) in [("keypoint_rmse_m", self.keypoint_rmse_m), ("skin_rmse_m", self.skin_rmse_m)] {
+        for (name, v) in [
+            ("keypoint_rmse_m", self.keypoint_rmse_m),
+            ("skin_rmse_m", self.skin_rmse_m),
+        ] {
             if let Some(v) = v {
                 validate::in_range(v, 0.0, 10.0).map_err(|e| e.in_field(name))?;
             }
@@ -134,13 +139,19 @@ impl Validate for BodyState {
     fn validate(&self) -> Result<(), ValidationError> {
         validate_header(self.schema_version, &self.envelope)?;
         self.macros.validate().map_err(|e| e.in_field("macros"))?;
-        self.rest_rig.validate().map_err(|e| e.in_field("rest_rig"))?;
-        expect_frame(self.rest_rig.frame, Frame::Body).map_err(|e| e.in_field("frame").in_field("rest_rig"))?;
-        self.posed_rig.validate().map_err(|e| e.in_field("posed_rig"))?;
+        self.rest_rig
+            .validate()
+            .map_err(|e| e.in_field("rest_rig"))?;
+        expect_frame(self.rest_rig.frame, Frame::Body)
+            .map_err(|e| e.in_field("frame").in_field("rest_rig"))?;
+        self.posed_rig
+            .validate()
+            .map_err(|e| e.in_field("posed_rig"))?;
         expect_frame(self.posed_rig.frame, Frame::World)
             .map_err(|e| e.in_field("frame").in_field("posed_rig"))?;
         self.skin.validate().map_err(|e| e.in_field("skin"))?;
-        expect_frame(self.skin.frame, Frame::World).map_err(|e| e.in_field("frame").in_field("skin"))?;
+        expect_frame(self.skin.frame, Frame::World)
+            .map_err(|e| e.in_field("frame").in_field("skin"))?;
         check_acs(&self.acs).map_err(|e| e.in_field("acs"))?;
         self.fit.validate().map_err(|e| e.in_field("fit"))
     }

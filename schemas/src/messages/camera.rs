@@ -98,7 +98,12 @@ pub enum ImageData {
 impl ImageData {
     fn validate_against(&self, k: &Intrinsics, depth: bool) -> Result<(), ValidationError> {
         match self {
-            ImageData::Raw { encoding, width, height, data } => {
+            ImageData::Raw {
+                encoding,
+                width,
+                height,
+                data,
+            } => {
                 if encoding.is_depth() != depth {
                     return Err(ValidationError::at(
                         "encoding",
@@ -122,7 +127,10 @@ impl ImageData {
                 if data.0.len() != expected {
                     return Err(ValidationError::at(
                         "data",
-                        Violation::LengthMismatch { found: data.0.len(), expected },
+                        Violation::LengthMismatch {
+                            found: data.0.len(),
+                            expected,
+                        },
                     ));
                 }
                 Ok(())
@@ -131,7 +139,8 @@ impl ImageData {
                 if data.0.is_empty() {
                     return Err(ValidationError::at("data", Violation::Empty));
                 }
-                validate::count(data.0.len(), limits::MAX_IMAGE_BYTES).map_err(|e| e.in_field("data"))
+                validate::count(data.0.len(), limits::MAX_IMAGE_BYTES)
+                    .map_err(|e| e.in_field("data"))
             }
             ImageData::Reference { blob, .. } => blob.validate().map_err(|e| e.in_field("blob")),
         }
@@ -159,9 +168,15 @@ pub struct CameraFrame {
 impl Validate for CameraFrame {
     fn validate(&self) -> Result<(), ValidationError> {
         validate_header(self.schema_version, &self.envelope)?;
-        self.intrinsics.validate().map_err(|e| e.in_field("intrinsics"))?;
-        self.rgb.validate_against(&self.intrinsics, false).map_err(|e| e.in_field("rgb"))?;
-        self.depth.validate_against(&self.intrinsics, true).map_err(|e| e.in_field("depth"))?;
+        self.intrinsics
+            .validate()
+            .map_err(|e| e.in_field("intrinsics"))?;
+        self.rgb
+            .validate_against(&self.intrinsics, false)
+            .map_err(|e| e.in_field("rgb"))?;
+        self.depth
+            .validate_against(&self.intrinsics, true)
+            .map_err(|e| e.in_field("depth"))?;
         if let Some(t) = &self.camera_to_robot_base {
             let at = |e: ValidationError| e.in_field("camera_to_robot_base");
             t.validate().map_err(at)?;

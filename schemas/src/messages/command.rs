@@ -48,7 +48,8 @@ impl Validate for Command {
     fn validate(&self) -> Result<(), ValidationError> {
         validate_header(self.schema_version, &self.envelope)?;
         if let CommandAction::Reground { text: Some(t) } = &self.action {
-            validate::non_empty_text(t, limits::MAX_COMPLAINT_BYTES).map_err(|e| e.in_field("text").in_field("action"))?;
+            validate::non_empty_text(t, limits::MAX_COMPLAINT_BYTES)
+                .map_err(|e| e.in_field("text").in_field("action"))?;
         }
         if let Some(r) = &self.reason {
             validate::text(r, limits::MAX_TEXT_BYTES).map_err(|e| e.in_field("reason"))?;

@@ -44,11 +44,15 @@ pub struct Complaint {
 /// Checks a BCP 47 language tag's shape (`en`, `en-GB`, `pt-BR`).
 pub(crate) fn check_language(tag: &str) -> Result<(), ValidationError> {
     let ok = (2..=35).contains(&tag.len())
-        && tag.split('-').all(|p| !p.is_empty() && p.len() <= 8 && p.bytes().all(|c| c.is_ascii_alphanumeric()));
+        && tag
+            .split('-')
+            .all(|p| !p.is_empty() && p.len() <= 8 && p.bytes().all(|c| c.is_ascii_alphanumeric()));
     if ok {
         Ok(())
     } else {
-        Err(ValidationError::new(Violation::Other(format!("`{tag}` is not a BCP 47 language tag"))))
+        Err(ValidationError::new(Violation::Other(format!(
+            "`{tag}` is not a BCP 47 language tag"
+        ))))
     }
 }
 

@@ -57,7 +57,12 @@ pub struct ErrorReport {
 
 impl ErrorReport {
     /// An error report for a payload that could not be decoded.
-    pub fn from_decode(envelope: Envelope, key: Option<String>, message_id: Option<MessageId>, err: &DecodeError) -> Self {
+    pub fn from_decode(
+        envelope: Envelope,
+        key: Option<String>,
+        message_id: Option<MessageId>,
+        err: &DecodeError,
+    ) -> Self {
         let cause = match err {
             DecodeError::Malformed { .. } => ErrorCause::Malformed,
             DecodeError::Invalid { .. } => ErrorCause::Invalid,

@@ -200,10 +200,14 @@ impl Validate for BodyObservation {
                 Violation::Other("an observation is in `camera` or `world`".into()),
             ));
         }
-        validate::each(&self.keypoints_2d, limits::MAX_KEYPOINTS).map_err(|e| e.in_field("keypoints_2d"))?;
-        unique_names(self.keypoints_2d.iter().map(|k| k.name)).map_err(|e| e.in_field("keypoints_2d"))?;
-        validate::each(&self.keypoints_3d, limits::MAX_KEYPOINTS).map_err(|e| e.in_field("keypoints_3d"))?;
-        unique_names(self.keypoints_3d.iter().map(|k| k.name)).map_err(|e| e.in_field("keypoints_3d"))?;
+        validate::each(&self.keypoints_2d, limits::MAX_KEYPOINTS)
+            .map_err(|e| e.in_field("keypoints_2d"))?;
+        unique_names(self.keypoints_2d.iter().map(|k| k.name))
+            .map_err(|e| e.in_field("keypoints_2d"))?;
+        validate::each(&self.keypoints_3d, limits::MAX_KEYPOINTS)
+            .map_err(|e| e.in_field("keypoints_3d"))?;
+        unique_names(self.keypoints_3d.iter().map(|k| k.name))
+            .map_err(|e| e.in_field("keypoints_3d"))?;
         match &self.skin {
             None => {}
             Some(SkinSurface::Mesh { mesh }) => {
@@ -211,14 +215,22 @@ impl Validate for BodyObservation {
                 mesh.validate().map_err(at)?;
                 expect_frame(mesh.frame, self.frame).map_err(|e| at(e.in_field("frame")))?;
             }
-            Some(SkinSurface::OrganizedCloud { width, height, points }) => {
+            Some(SkinSurface::OrganizedCloud {
+                width,
+                height,
+                points,
+            }) => {
                 let at = |e: ValidationError| e.in_field("skin");
                 let expected = *width as usize * *height as usize;
-                validate::count(expected, limits::MAX_IMAGE_PIXELS).map_err(|e| at(e.in_field("width")))?;
+                validate::count(expected, limits::MAX_IMAGE_PIXELS)
+                    .map_err(|e| at(e.in_field("width")))?;
                 if points.len() != expected {
                     return Err(at(ValidationError::at(
                         "points",
-                        Violation::LengthMismatch { found: points.len(), expected },
+                        Violation::LengthMismatch {
+                            found: points.len(),
+                            expected,
+                        },
                     )));
                 }
                 for (i, p) in points.iter().enumerate() {

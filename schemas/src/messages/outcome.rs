@@ -71,16 +71,30 @@ impl Validate for Outcome {
         if !self.organ.has_location(&self.location) {
             return Err(ValidationError::at(
                 "location",
-                Violation::UnknownLocation { organ: self.organ.as_str().into(), location: self.location.as_str().into() },
+                Violation::UnknownLocation {
+                    organ: self.organ.as_str().into(),
+                    location: self.location.as_str().into(),
+                },
             ));
         }
         if self.candidate_rank == 0 {
-            return Err(ValidationError::at("candidate_rank", Violation::OutOfRange { value: 0.0, min: 1.0, max: 64.0 }));
+            return Err(ValidationError::at(
+                "candidate_rank",
+                Violation::OutOfRange {
+                    value: 0.0,
+                    min: 1.0,
+                    max: 64.0,
+                },
+            ));
         }
-        self.executed_pose.validate().map_err(|e| e.in_field("executed_pose"))?;
+        self.executed_pose
+            .validate()
+            .map_err(|e| e.in_field("executed_pose"))?;
         if let Some(f) = self.contact_force_n {
             validate::in_range(f, 0.0, 200.0).map_err(|e| e.in_field("contact_force_n"))?;
         }
-        self.ultrasound_frame.validate().map_err(|e| e.in_field("ultrasound_frame"))
+        self.ultrasound_frame
+            .validate()
+            .map_err(|e| e.in_field("ultrasound_frame"))
     }
 }

@@ -78,9 +78,13 @@ impl Validate for Candidate {
         validate::unit(&self.normal).map_err(|e| e.in_field("normal"))?;
         validate::unit(&self.ray).map_err(|e| e.in_field("ray"))?;
         self.pose.validate().map_err(|e| e.in_field("pose"))?;
-        self.pose_robot_base.validate().map_err(|e| e.in_field("pose_robot_base"))?;
-        validate::in_range(self.tilt_rad, 0.0, std::f64::consts::PI).map_err(|e| e.in_field("tilt_rad"))?;
-        validate::in_range(self.s_align, -1.0 - 1e-9, 1.0 + 1e-9).map_err(|e| e.in_field("s_align"))?;
+        self.pose_robot_base
+            .validate()
+            .map_err(|e| e.in_field("pose_robot_base"))?;
+        validate::in_range(self.tilt_rad, 0.0, std::f64::consts::PI)
+            .map_err(|e| e.in_field("tilt_rad"))?;
+        validate::in_range(self.s_align, -1.0 - 1e-9, 1.0 + 1e-9)
+            .map_err(|e| e.in_field("s_align"))?;
         validate::in_range(self.s_skel, 0.0, 1.0).map_err(|e| e.in_field("s_skel"))?;
         validate::in_range(self.score, -1.0 - 1e-9, 1.0 + 1e-9).map_err(|e| e.in_field("score"))?;
         if (self.score - self.s_align * self.s_skel).abs() > 1e-6 {
@@ -124,7 +128,8 @@ impl Validate for SearchRegion {
         }
         validate::in_range(self.confidence, 0.0, 1.0).map_err(|e| e.in_field("confidence"))?;
         validate::covariance(&self.covariance).map_err(|e| e.in_field("covariance"))?;
-        validate::covariance(&self.population_covariance).map_err(|e| e.in_field("population_covariance"))
+        validate::covariance(&self.population_covariance)
+            .map_err(|e| e.in_field("population_covariance"))
     }
 }
 
@@ -162,12 +167,16 @@ impl Validate for TargetInit {
             validate::text(r, 128).map_err(|e| e.in_field("requested"))?;
         }
         validate::point(&self.p_tar).map_err(|e| e.in_field("p_tar"))?;
-        validate::each(&self.candidates, limits::MAX_CANDIDATES).map_err(|e| e.in_field("candidates"))?;
+        validate::each(&self.candidates, limits::MAX_CANDIDATES)
+            .map_err(|e| e.in_field("candidates"))?;
         for (i, c) in self.candidates.iter().enumerate() {
-            if c.rank as usize != i + 1 || (i > 0 && c.score > self.candidates[i - 1].score + 1e-12) {
+            if c.rank as usize != i + 1 || (i > 0 && c.score > self.candidates[i - 1].score + 1e-12)
+            {
                 return Err(ValidationError::at(
                     "rank",
-                    Violation::Other("candidates must be ranked 1, 2, ... by descending score".into()),
+                    Violation::Other(
+                        "candidates must be ranked 1, 2, ... by descending score".into(),
+                    ),
                 )
                 .in_index(i)
                 .in_field("candidates"));
@@ -179,7 +188,9 @@ impl Validate for TargetInit {
                 Violation::Other("no_access must be set exactly when there is no candidate".into()),
             ));
         }
-        self.search_region.validate().map_err(|e| e.in_field("search_region"))
+        self.search_region
+            .validate()
+            .map_err(|e| e.in_field("search_region"))
     }
 }
 

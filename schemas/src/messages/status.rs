@@ -11,7 +11,9 @@ use crate::message::validate_header;
 use crate::validate::{self, Validate};
 
 /// The role of an agent; also a chunk of its liveliness key.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize, JsonSchema)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize, JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum AgentRole {
     Cloud,
@@ -77,9 +79,11 @@ pub struct AgentStatus {
 impl Validate for AgentStatus {
     fn validate(&self) -> Result<(), ValidationError> {
         validate_header(self.schema_version, &self.envelope)?;
-        validate::count(self.warnings.len(), limits::MAX_LIST).map_err(|e| e.in_field("warnings"))?;
+        validate::count(self.warnings.len(), limits::MAX_LIST)
+            .map_err(|e| e.in_field("warnings"))?;
         for (i, w) in self.warnings.iter().enumerate() {
-            validate::text(w, limits::MAX_TEXT_BYTES).map_err(|e| e.in_index(i).in_field("warnings"))?;
+            validate::text(w, limits::MAX_TEXT_BYTES)
+                .map_err(|e| e.in_index(i).in_field("warnings"))?;
         }
         validate::in_range(self.uptime_s, 0.0, 1e10).map_err(|e| e.in_field("uptime_s"))
     }

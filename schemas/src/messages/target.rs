@@ -117,7 +117,8 @@ impl Validate for Evidence {
     fn validate(&self) -> Result<(), ValidationError> {
         validate::non_empty_text(&self.unit_id, 128).map_err(|e| e.in_field("unit_id"))?;
         validate::in_range(self.score, -1.0, 1.0).map_err(|e| e.in_field("score"))?;
-        validate::count(self.locations.len(), limits::MAX_RANKED).map_err(|e| e.in_field("locations"))?;
+        validate::count(self.locations.len(), limits::MAX_RANKED)
+            .map_err(|e| e.in_field("locations"))?;
         validate::text(&self.symptom, limits::MAX_TEXT_BYTES).map_err(|e| e.in_field("symptom"))?;
         validate::text(&self.basis, limits::MAX_TEXT_BYTES).map_err(|e| e.in_field("basis"))?;
         validate::text(&self.source, 128).map_err(|e| e.in_field("source"))

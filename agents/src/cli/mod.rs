@@ -1,0 +1,71 @@
+//! The `same` command line: `same <verb>`.
+
+mod models;
+mod publish;
+mod router;
+mod schema;
+mod watch;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+use crate::runtime::{ZenohArgs, logging};
+
+/// SAMe: Semantic Anatomy Mapping Engine. Research and engineering of robotic ultrasound
+/// initialization; not for diagnosis.
+#[derive(Debug, Parser)]
+#[command(name = "same", version, about, propagate_version = true)]
+pub struct Cli {
+    #[command(flatten)]
+    pub zenoh: ZenohArgs,
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The verbs.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Run an in-process Zenoh router.
+    Router(router::Args),
+    /// Pretty-print live messages.
+    Watch(watch::Args),
+    /// Validate a message file, then put it on its key.
+    Publish(publish::Args),
+    /// Print the JSON Schemas of the messages (or an example message).
+    Schema(schema::Args),
+    /// Fetch or check the pinned models.
+    Models(models::Args),
+}
+
+/// Parses the command line, runs it, and maps errors to a non-zero exit code.
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    logging::init();
+    match run(cli) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(cli: Cli) -> anyhow::Result<ExitCode> {
+    match &cli.command {
+        Command::Schema(args) => return schema::run(args),
+        Command::Models(args) => return models::run(args),
+        _ => {}
+    }
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()?;
+    runtime.block_on(async move {
+        match cli.command {
+            Command::Router(args) => router::run(&cli.zenoh, args).await,
+            Command::Watch(args) => watch::run(&cli.zenoh, args).await,
+            Command::Publish(args) => publish::run(&cli.zenoh, args).await,
+            Command::Schema(_) | Command::Models(_) => unreachable!("handled above"),
+        }
+    })
+}

@@ -1,0 +1,187 @@
+//! Foxglove scenes of an anatomy and its probe initialization, written into a recording.
+
+mod common;
+
+use std::io::Cursor;
+
+use common::*;
+use same_recordings::foxglove::{FoxgloveSchema, FrameTransform, SceneUpdate};
+use same_recordings::scene::{SCENE_TOPIC, TRANSFORM_TOPIC, organ_color};
+use same_recordings::*;
+use same_schemas::OrganKey;
+use serde_json::Value;
+
+const T0: u64 = 1_700_000_000_123_456_789;
+
+#[test]
+fn scene_holds_skin_organs_bones_and_probe_targets() {
+    let anatomy = anatomy(envelope("s1", 5, T0));
+    let probe = probe_init(envelope("s1", 6, T0));
+    let skin = tetra([0.0, 0.0, 0.8], 0.5);
+    let scene = anatomy_scene(
+        &anatomy,
+        std::slice::from_ref(&probe),
+        Some(&skin),
+        &SceneOptions::default(),
+    );
+    let ids: Vec<&str> = scene.entities.iter().map(|e| e.id.as_str()).collect();
+    assert_eq!(
+        ids,
+        [
+            "skin",
+            "organ/liver",
+            "organ/gallbladder",
+            "bone/sternum",
+            "probe_init/liver/whole"
+        ]
+    );
+    for e in &scene.entities {
+        assert_eq!(e.frame_id, "world");
+        assert_eq!(
+            (e.timestamp.sec, e.timestamp.nsec),
+            (1_700_000_000, 123_456_789)
+        );
+    }
+    let liver = &scene.entities[1];
+    assert_eq!(liver.triangles[0].indices.len(), 12);
+    assert_eq!(
+        liver.triangles[0].color,
+        organ_color(OrganKey::new("liver").unwrap())
+    );
+    assert_eq!(
+        scene.entities[2].spheres.len(),
+        1,
+        "an organ without a mesh is a centroid marker"
+    );
+    let target = &scene.entities[4];
+    assert_eq!(target.arrows.len(), 2);
+    assert_eq!(target.spheres.len(), 2, "p_tar and the search region");
+    // The best probe arrow ends at the contact, pointing down into the patient.
+    let a = &target.arrows[0];
+    let length = a.shaft_length + a.head_length;
+    assert!((a.pose.position.z - (1.05 + length)).abs() < 1e-9);
+
+    let tf = body_frame(&anatomy);
+    assert_eq!(
+        (tf.parent_frame_id.as_str(), tf.child_frame_id.as_str()),
+        ("world", "body")
+    );
+    assert_eq!(tf.translation.z, 0.9);
+}
+
+#[test]
+fn decimation_caps_the_organ_meshes() {
+    let mut anatomy = anatomy(envelope("s1", 5, T0));
+    let options = SceneOptions {
+        max_triangles_per_organ: 2,
+        ..SceneOptions::default()
+    };
+    anatomy.bones.clear();
+    let scene = anatomy_scene(&anatomy, &[], None, &options);
+    assert_eq!(scene.entities[0].triangles[0].indices.len(), 6);
+}
+
+#[test]
+fn scenes_are_recorded_with_foxglove_schemas() {
+    let anatomy = anatomy(envelope("s1", 5, T0));
+    let probe = probe_init(envelope("s1", 6, T0));
+    let write = || {
+        let mut w = RecordingWriter::new(
+            Cursor::new(Vec::new()),
+            &metadata(),
+            WriterOptions::default(),
+        )
+        .unwrap();
+        let scene = anatomy_scene(
+            &anatomy,
+            std::slice::from_ref(&probe),
+            None,
+            &SceneOptions::default(),
+        );
+        w.write_foxglove(TRANSFORM_TOPIC, &body_frame(&anatomy), T0)
+            .unwrap();
+        w.write_foxglove(SCENE_TOPIC, &scene, T0).unwrap();
+        w.finish().unwrap().into_inner()
+    };
+    let bytes = write();
+    assert_eq!(bytes, write(), "scenes are deterministic");
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    let mut schemas: Vec<(String, String, String)> = summary
+        .channels
+        .values()
+        .map(|c| {
+            let s = c.schema.as_ref().unwrap();
+            assert_eq!(c.message_encoding, "json");
+            (c.topic.clone(), s.name.clone(), s.encoding.clone())
+        })
+        .collect();
+    schemas.sort();
+    assert_eq!(
+        schemas,
+        [
+            (
+                SCENE_TOPIC.to_owned(),
+                "foxglove.SceneUpdate".to_owned(),
+                "jsonschema".to_owned()
+            ),
+            (
+                TRANSFORM_TOPIC.to_owned(),
+                "foxglove.FrameTransform".to_owned(),
+                "jsonschema".to_owned()
+            ),
+        ]
+    );
+    let scene_schema = summary
+        .schemas
+        .values()
+        .find(|s| s.name == SceneUpdate::NAME)
+        .unwrap();
+    assert_eq!(&*scene_schema.data, SceneUpdate::schema_text().as_bytes());
+    let tf_schema: Value = serde_json::from_slice(
+        &summary
+            .schemas
+            .values()
+            .find(|s| s.name == FrameTransform::NAME)
+            .unwrap()
+            .data,
+    )
+    .unwrap();
+    assert_eq!(tf_schema["title"], "foxglove.FrameTransform");
+
+    let messages = RecordingReader::from_bytes(bytes)
+        .unwrap()
+        .messages()
+        .unwrap();
+    let scene = messages.iter().find(|m| m.topic == SCENE_TOPIC).unwrap();
+    assert_eq!(
+        scene.channel,
+        ChannelKind::Other("foxglove.SceneUpdate".into())
+    );
+    assert!(scene.decode().is_err(), "not a SAMe message");
+    let json: Value = serde_json::from_slice(&scene.payload).unwrap();
+    let entity = &json["entities"][0];
+    for field in [
+        "timestamp",
+        "frame_id",
+        "id",
+        "lifetime",
+        "frame_locked",
+        "metadata",
+        "arrows",
+        "cubes",
+        "spheres",
+        "cylinders",
+        "lines",
+        "triangles",
+        "texts",
+        "models",
+    ] {
+        assert!(entity.get(field).is_some(), "missing {field}");
+    }
+    for field in ["pose", "points", "color", "colors", "indices"] {
+        assert!(
+            entity["triangles"][0].get(field).is_some(),
+            "missing triangles.{field}"
+        );
+    }
+}
