@@ -87,6 +87,14 @@ async fn invalid_payloads_become_error_reports(tx: &Bus, rx: &Bus) {
         .await
         .expect("publish the valid one");
 
+    // The subscriber reports the two bad payloads while it reads on to the valid one.
+    let delivered = recv(&targets).await.message;
+    assert_eq!(
+        &delivered,
+        good.as_ref(),
+        "the subscriber survived and delivered the valid target"
+    );
+
     let first = recv(&errors).await.message;
     assert_eq!(first.cause, ErrorCause::Invalid);
     assert_eq!(first.field.as_deref(), Some("primary.confidence"));
@@ -94,14 +102,8 @@ async fn invalid_payloads_become_error_reports(tx: &Bus, rx: &Bus) {
     assert_eq!(first.message_id, Some(good.envelope.message_id.clone()));
     let second = recv(&errors).await.message;
     assert_eq!(second.cause, ErrorCause::Malformed);
-    assert!(second.field.is_some());
-
-    let delivered = recv(&targets).await.message;
-    assert_eq!(
-        &delivered,
-        good.as_ref(),
-        "the subscriber survived and delivered the valid target"
-    );
+    assert_eq!(second.field.as_deref(), Some("<root>"));
+    assert_eq!(rx.rejected(), 2);
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

@@ -5,6 +5,18 @@
 //!   keys.
 //! - [`db`]: the semantic prior database of units `u = (s, d, o, a, b)`, its builder from the
 //!   public sources in `shared/data/semantic`, and its committed, compressed file format.
+//! - [`embed`]: sentence embeddings (all-MiniLM-L6-v2 on candle).
+//! - [`index`]: exact and approximate nearest-neighbour search over unit embeddings, with an
+//!   on-disk cache of the database's embedding matrix.
+//! - [`lexical`]: the BM25 baseline over the same unit texts.
+//! - [`eval`]: the CSG metrics, as the reference scorer computes them.
+//! - [`ground`]: complaint → ranked organs, locations, task and evidence, and its JSON-lines
+//!   batch format.
 
 pub mod db;
+pub mod embed;
+pub mod eval;
+pub mod ground;
+pub mod index;
+pub mod lexical;
 pub mod ontology;

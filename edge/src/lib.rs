@@ -3,3 +3,4 @@
 
 pub mod body;
 pub mod convert;
+pub mod mesh_io;

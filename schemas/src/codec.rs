@@ -23,7 +23,7 @@ pub fn decode<M: Message>(bytes: &[u8]) -> Result<M, DecodeError> {
         serde_path_to_error::deserialize(&mut de).map_err(|e| DecodeError::Malformed {
             kind,
             field: match e.path().to_string() {
-                p if p == "." => "<root>".to_owned(),
+                p if p == "." || p == "?" => "<root>".to_owned(),
                 p => p,
             },
             message: e.inner().to_string(),

@@ -18,6 +18,7 @@ use zenoh::Session;
 use zenoh::bytes::Encoding;
 use zenoh::handlers::FifoChannelHandler;
 use zenoh::pubsub::Subscriber;
+use zenoh::qos::CongestionControl;
 use zenoh::sample::Sample;
 use zenoh_ext::{
     AdvancedPublisher, AdvancedPublisherBuilderExt, AdvancedSubscriber,
@@ -43,7 +44,10 @@ pub enum BusError {
     },
 }
 
-fn zenoh_err(operation: &'static str, key: &str) -> impl FnOnce(zenoh::Error) -> BusError + '_ {
+fn zenoh_err<'a>(
+    operation: &'static str,
+    key: &'a str,
+) -> impl FnOnce(zenoh::Error) -> BusError + 'a {
     move |e| BusError::Zenoh {
         operation,
         key: key.to_owned(),
@@ -136,6 +140,7 @@ impl Bus {
             .session
             .declare_publisher(k.clone())
             .encoding(Encoding::APPLICATION_JSON)
+            .congestion_control(CongestionControl::Block)
             .cache(CacheConfig::default().max_samples(history.max(1)))
             .sample_miss_detection(MissDetectionConfig::default().heartbeat(HEARTBEAT))
             .publisher_detection()
@@ -313,6 +318,7 @@ impl<T: Decoded> TypedSubscriber<T> {
             let sample = self.source.recv().await?;
             let key = sample.key_expr().as_str().to_owned();
             let bytes = sample.payload().to_bytes();
+            tracing::trace!(key, bytes = bytes.len(), "sample");
             let zenoh_time_ns = sample
                 .timestamp()
                 .map(|t| u64::try_from(t.get_time().to_duration().as_nanos()).unwrap_or(u64::MAX));

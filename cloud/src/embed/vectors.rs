@@ -1,0 +1,149 @@
+//! A row-major matrix of L2-normalised `f32` vectors.
+
+/// Why a set of vectors was rejected.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum VectorsError {
+    #[error("vector dimension must be positive")]
+    ZeroDimension,
+    #[error("{len} values do not fill rows of dimension {dim}")]
+    Ragged { len: usize, dim: usize },
+    #[error("row {row} has a non-finite value")]
+    NonFinite { row: usize },
+}
+
+/// `rows × dim` values, row-major; every row has unit L2 norm, or is all zeros when its input
+/// had no direction (an all-zero row scores 0 against everything).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Embeddings {
+    dim: usize,
+    data: Vec<f32>,
+}
+
+impl Embeddings {
+    /// Normalises each row of `data` (row-major, `dim` columns) to unit L2 norm.
+    pub fn normalize(dim: usize, mut data: Vec<f32>) -> Result<Self, VectorsError> {
+        if dim == 0 {
+            return Err(VectorsError::ZeroDimension);
+        }
+        if data.len() % dim != 0 {
+            return Err(VectorsError::Ragged {
+                len: data.len(),
+                dim,
+            });
+        }
+        for (row, v) in data.chunks_exact_mut(dim).enumerate() {
+            if v.iter().any(|x| !x.is_finite()) {
+                return Err(VectorsError::NonFinite { row });
+            }
+            let norm = dot(v, v).sqrt();
+            if norm > 0.0 {
+                v.iter_mut().for_each(|x| *x /= norm);
+            }
+        }
+        Ok(Self { dim, data })
+    }
+
+    /// An empty matrix of dimension `dim`.
+    pub fn empty(dim: usize) -> Result<Self, VectorsError> {
+        Self::normalize(dim, Vec::new())
+    }
+
+    /// The vector dimension.
+    pub fn dim(&self) -> usize {
+        self.dim
+    }
+
+    /// The number of rows.
+    pub fn len(&self) -> usize {
+        self.data.len() / self.dim
+    }
+
+    /// Whether there are no rows.
+    pub fn is_empty(&self) -> bool {
+        self.data.is_empty()
+    }
+
+    /// Row `i`.
+    pub fn row(&self, i: usize) -> &[f32] {
+        &self.data[i * self.dim..(i + 1) * self.dim]
+    }
+
+    /// All rows, in order.
+    pub fn rows(&self) -> impl ExactSizeIterator<Item = &[f32]> {
+        self.data.chunks_exact(self.dim)
+    }
+
+    /// The values, row-major.
+    pub fn as_slice(&self) -> &[f32] {
+        &self.data
+    }
+
+    /// Appends the rows of `other`, which must have the same dimension.
+    pub fn extend(&mut self, other: &Embeddings) -> Result<(), VectorsError> {
+        if other.dim != self.dim {
+            return Err(VectorsError::Ragged {
+                len: other.data.len(),
+                dim: self.dim,
+            });
+        }
+        self.data.extend_from_slice(&other.data);
+        Ok(())
+    }
+}
+
+/// The dot product of two equally long slices, summed in a fixed order (four interleaved
+/// partial sums, then added pairwise), so the same inputs always give the same bits.
+pub fn dot(a: &[f32], b: &[f32]) -> f32 {
+    debug_assert_eq!(a.len(), b.len());
+    let mut acc = [0.0f32; 4];
+    let mut ca = a.chunks_exact(4);
+    let mut cb = b.chunks_exact(4);
+    for (x, y) in (&mut ca).zip(&mut cb) {
+        for k in 0..4 {
+            acc[k] += x[k] * y[k];
+        }
+    }
+    let tail: f32 = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rows_are_unit_norm_and_zero_rows_stay_zero() {
+        let e = Embeddings::normalize(3, vec![3.0, 0.0, 4.0, 0.0, 0.0, 0.0]).expect("valid");
+        assert_eq!(e.len(), 2);
+        assert_eq!(e.row(0), [0.6, 0.0, 0.8]);
+        assert_eq!(e.row(1), [0.0, 0.0, 0.0]);
+        assert!((dot(e.row(0), e.row(0)) - 1.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn bad_shapes_are_rejected() {
+        assert_eq!(
+            Embeddings::normalize(0, vec![]),
+            Err(VectorsError::ZeroDimension)
+        );
+        assert_eq!(
+            Embeddings::normalize(2, vec![1.0; 3]),
+            Err(VectorsError::Ragged { len: 3, dim: 2 })
+        );
+        assert_eq!(
+            Embeddings::normalize(1, vec![1.0, f32::NAN]),
+            Err(VectorsError::NonFinite { row: 1 })
+        );
+    }
+
+    #[test]
+    fn dot_handles_tails() {
+        let a: Vec<f32> = (0..7).map(|i| i as f32).collect();
+        assert_eq!(dot(&a, &a), (0..7).map(|i| (i * i) as f32).sum::<f32>());
+    }
+}

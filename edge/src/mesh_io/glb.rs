@@ -1,0 +1,118 @@
+//! GLB (binary glTF 2.0) through the `gltf` crate.
+
+use std::path::Path;
+
+use gltf::buffer::Source;
+use gltf::mesh::Mode;
+use nalgebra::{Matrix4, Point3};
+
+use super::{Format, MeshError, RawMesh};
+
+/// Deepest node hierarchy followed (a guard against malformed files).
+const MAX_DEPTH: usize = 256;
+
+/// Every triangle primitive of the default scene (or of all scenes), node transforms applied.
+pub(super) fn read(path: &Path, bytes: &[u8]) -> Result<RawMesh, MeshError> {
+    let err = |reason: String| MeshError::parse(path, Format::Glb, reason);
+    let gltf = gltf::Gltf::from_slice(bytes).map_err(|e| err(e.to_string()))?;
+    let blob = gltf.blob.as_deref();
+    let mut raw = RawMesh::default();
+    let roots: Vec<gltf::Node<'_>> = match gltf.default_scene() {
+        Some(scene) => scene.nodes().collect(),
+        None => gltf.scenes().flat_map(|s| s.nodes()).collect(),
+    };
+    let mut stack: Vec<(gltf::Node<'_>, Matrix4<f64>, usize)> = roots
+        .into_iter()
+        .rev()
+        .map(|n| (n, Matrix4::identity(), 0))
+        .collect();
+    while let Some((node, parent, depth)) = stack.pop() {
+        if depth > MAX_DEPTH {
+            return Err(err(format!("node hierarchy deeper than {MAX_DEPTH}")));
+        }
+        let local = node.transform().matrix();
+        let world = parent * Matrix4::from_fn(|r, c| f64::from(local[c][r]));
+        if let Some(mesh) = node.mesh() {
+            for primitive in mesh.primitives() {
+                read_primitive(&primitive, blob, &world, &mut raw).map_err(|reason| {
+                    err(format!(
+                        "mesh {} primitive {}: {reason}",
+                        mesh.index(),
+                        primitive.index()
+                    ))
+                })?;
+            }
+        }
+        let children: Vec<_> = node.children().collect();
+        for child in children.into_iter().rev() {
+            stack.push((child, world, depth + 1));
+        }
+    }
+    Ok(raw)
+}
+
+fn read_primitive(
+    primitive: &gltf::Primitive<'_>,
+    blob: Option<&[u8]>,
+    world: &Matrix4<f64>,
+    raw: &mut RawMesh,
+) -> Result<(), String> {
+    let mode = primitive.mode();
+    if !matches!(
+        mode,
+        Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan
+    ) {
+        return Ok(());
+    }
+    let reader = primitive.reader(|buffer| match buffer.source() {
+        Source::Bin => blob,
+        Source::Uri(_) => None,
+    });
+    let positions = reader
+        .read_positions()
+        .ok_or("no POSITION data in the GLB's binary chunk (external buffers are not read)")?;
+    let base = raw.positions.len() as u64;
+    for p in positions {
+        let q = world.transform_point(&Point3::new(
+            f64::from(p[0]),
+            f64::from(p[1]),
+            f64::from(p[2]),
+        ));
+        raw.positions.push([q.x, q.y, q.z]);
+    }
+    let count = raw.positions.len() as u64 - base;
+    let indices: Vec<u64> = match reader.read_indices() {
+        Some(ix) => ix.into_u32().map(|i| base + u64::from(i)).collect(),
+        None => (base..base + count).collect(),
+    };
+    // A mirroring transform turns counter-clockwise into clockwise.
+    let mirrored = world.fixed_view::<3, 3>(0, 0).determinant() < 0.0;
+    let mut push = |a: u64, b: u64, c: u64| {
+        raw.triangles
+            .push(if mirrored { [a, c, b] } else { [a, b, c] });
+    };
+    match mode {
+        Mode::Triangles => {
+            for t in indices.chunks_exact(3) {
+                push(t[0], t[1], t[2]);
+            }
+        }
+        Mode::TriangleStrip => {
+            for (k, w) in indices.windows(3).enumerate() {
+                if k % 2 == 0 {
+                    push(w[0], w[1], w[2]);
+                } else {
+                    push(w[1], w[0], w[2]);
+                }
+            }
+        }
+        _ => {
+            if let Some((&first, rest)) = indices.split_first() {
+                for w in rest.windows(2) {
+                    push(first, w[0], w[1]);
+                }
+            }
+        }
+    }
+    Ok(())
+}
