@@ -23,7 +23,9 @@ pub fn endpoint(port: u16) -> String {
 
 /// Opens a session on loopback with multicast scouting off.
 pub async fn open(mode: Mode, connect: &[String], listen: &[String]) -> Bus {
-    same_agents::runtime::logging::init();
+    if std::env::var_os("SAME_LOG").is_some() {
+        same_agents::runtime::logging::init();
+    }
     let session = ZenohArgs::loopback(mode, connect, listen)
         .open()
         .await

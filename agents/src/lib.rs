@@ -5,6 +5,7 @@
 
 pub mod cli;
 pub mod models;
+pub mod recorder;
 pub mod runtime;
 
 /// This build's producer name and version, stamped on every envelope it creates.

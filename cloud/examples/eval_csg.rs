@@ -56,7 +56,12 @@ fn main() -> Result<(), Box<dyn Error>> {
     );
     let golds = read_gold(Path::new(gold))?;
     let preds = read_predictions(Path::new(out))?;
-    for (key, s) in score_report(&golds, &preds, ScoreOptions::default(), Some(GroupBy::Source)) {
+    for (key, s) in score_report(
+        &golds,
+        &preds,
+        ScoreOptions::default(),
+        Some(GroupBy::Source),
+    ) {
         println!("[{key}] {}", s.summary());
     }
     Ok(())

@@ -30,7 +30,11 @@ fn python_scores(script: &Path, args: &[&str]) -> serde_json::Value {
         .args(args)
         .output()
         .expect("python3 runs");
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     serde_json::from_slice(&out.stdout).expect("scorer JSON")
 }
 
@@ -64,12 +68,33 @@ fn metrics_match_the_reference_scorer() {
     let preds = read_predictions(&data("csg_fixture_pred.jsonl")).expect("predictions");
     let cases: [(&[&str], ScoreOptions, Option<GroupBy>); 5] = [
         (&[], ScoreOptions::default(), None),
-        (&["--k", "3"], ScoreOptions { k: Some(3), strict: false }, None),
-        (&["--strict"], ScoreOptions { k: None, strict: true }, None),
-        (&["--by", "source"], ScoreOptions::default(), Some(GroupBy::Source)),
+        (
+            &["--k", "3"],
+            ScoreOptions {
+                k: Some(3),
+                strict: false,
+            },
+            None,
+        ),
+        (
+            &["--strict"],
+            ScoreOptions {
+                k: None,
+                strict: true,
+            },
+            None,
+        ),
+        (
+            &["--by", "source"],
+            ScoreOptions::default(),
+            Some(GroupBy::Source),
+        ),
         (
             &["--k", "1", "--strict", "--by", "label_confidence"],
-            ScoreOptions { k: Some(1), strict: true },
+            ScoreOptions {
+                k: Some(1),
+                strict: true,
+            },
             Some(GroupBy::LabelConfidence),
         ),
     ];

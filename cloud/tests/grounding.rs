@@ -18,9 +18,11 @@ use same_schemas::Validate;
 const STRIDE: usize = 12;
 
 fn model_dir() -> Option<PathBuf> {
-    let root = std::env::var_os("SAME_MODELS_DIR").map(PathBuf::from).or_else(|| {
-        std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cache/same/models"))
-    })?;
+    let root = std::env::var_os("SAME_MODELS_DIR")
+        .map(PathBuf::from)
+        .or_else(|| {
+            std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cache/same/models"))
+        })?;
     let dir = root.join("minilm");
     dir.join("model.safetensors").is_file().then_some(dir)
 }
@@ -44,11 +46,15 @@ fn dense_grounding_on_the_real_model() {
     let matrix = EmbeddingCache::load_or_build(&embedder, &units, &location).expect("matrix");
 
     // The approximate index against exact search, with the slice's own symptoms as queries.
-    let queries_text: Vec<&str> = units.iter().step_by(7).map(|u| u.symptom.as_str()).collect();
+    let queries_text: Vec<&str> = units
+        .iter()
+        .step_by(7)
+        .map(|u| u.symptom.as_str())
+        .collect();
     let queries = embedder.embed(&queries_text).expect("queries");
     let exact = ExactIndex::new(matrix.vectors().clone());
-    let ivf = IvfIndex::build(matrix.vectors().clone(), IvfParams::for_rows(units.len()))
-        .expect("ivf");
+    let ivf =
+        IvfIndex::build(matrix.vectors().clone(), IvfParams::for_rows(units.len())).expect("ivf");
     let truth = exact.search(&queries, 10).expect("dim");
     let approx = ivf.search(&queries, 10).expect("dim");
     let recall = recall_at(&truth, &approx, 10);

@@ -23,9 +23,11 @@ struct Sentence {
 }
 
 fn model_dir() -> Option<PathBuf> {
-    let root = std::env::var_os("SAME_MODELS_DIR").map(PathBuf::from).or_else(|| {
-        std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cache/same/models"))
-    })?;
+    let root = std::env::var_os("SAME_MODELS_DIR")
+        .map(PathBuf::from)
+        .or_else(|| {
+            std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cache/same/models"))
+        })?;
     let dir = root.join("minilm");
     dir.join("model.safetensors").is_file().then_some(dir)
 }
@@ -46,19 +48,34 @@ fn vectors_match_the_numpy_reference() {
     let model = MiniLm::load(&dir).expect("model loads");
     assert_eq!(model.dim(), 384);
     assert_eq!(model.max_seq_length(), reference.max_seq_length);
-    let texts: Vec<&str> = reference.sentences.iter().map(|s| s.text.as_str()).collect();
+    let texts: Vec<&str> = reference
+        .sentences
+        .iter()
+        .map(|s| s.text.as_str())
+        .collect();
     // One batch: short texts are padded to the longest (256 tokens) and must not change.
     let vectors = model.embed(&texts).expect("embed");
     for (i, s) in reference.sentences.iter().enumerate() {
-        assert_eq!(model.token_count(&s.text).expect("tokens"), s.tokens, "sentence {i}");
+        assert_eq!(
+            model.token_count(&s.text).expect("tokens"),
+            s.tokens,
+            "sentence {i}"
+        );
         let worst = vectors
             .row(i)
             .iter()
             .zip(&s.vector)
             .map(|(a, b)| (a - b).abs())
             .fold(0.0f32, f32::max);
-        println!("sentence {i} ({} tokens): max |rust - numpy| = {worst:.2e}", s.tokens);
+        println!(
+            "sentence {i} ({} tokens): max |rust - numpy| = {worst:.2e}",
+            s.tokens
+        );
         assert!(worst < 1e-4, "sentence {i}: {worst}");
     }
-    assert_eq!(vectors, model.embed(&texts).expect("embed"), "bit-identical rerun");
+    assert_eq!(
+        vectors,
+        model.embed(&texts).expect("embed"),
+        "bit-identical rerun"
+    );
 }

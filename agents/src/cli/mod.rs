@@ -1,7 +1,10 @@
 //! The `same` command line: `same <verb>`.
 
+mod inspect;
 mod models;
 mod publish;
+mod record;
+mod recover;
 mod router;
 mod schema;
 mod watch;
@@ -36,6 +39,12 @@ pub enum Command {
     Schema(schema::Args),
     /// Fetch or check the pinned models.
     Models(models::Args),
+    /// Record live messages to MCAP (rotating per session and size).
+    Record(record::Args),
+    /// Summarise a recording: channels, counts, sessions, metadata, pipeline chains.
+    Inspect(inspect::Args),
+    /// Rewrite a truncated recording into a valid one, keeping every complete chunk.
+    Recover(recover::Args),
 }
 
 /// Parses the command line, runs it, and maps errors to a non-zero exit code.
@@ -55,6 +64,8 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match &cli.command {
         Command::Schema(args) => return schema::run(args),
         Command::Models(args) => return models::run(args),
+        Command::Inspect(args) => return inspect::run(args),
+        Command::Recover(args) => return recover::run(args),
         _ => {}
     }
     let runtime = tokio::runtime::Builder::new_multi_thread()
@@ -65,7 +76,10 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             Command::Router(args) => router::run(&cli.zenoh, args).await,
             Command::Watch(args) => watch::run(&cli.zenoh, args).await,
             Command::Publish(args) => publish::run(&cli.zenoh, args).await,
-            Command::Schema(_) | Command::Models(_) => unreachable!("handled above"),
+            Command::Record(args) => record::run(&cli.zenoh, args).await,
+            Command::Schema(_) | Command::Models(_) | Command::Inspect(_) | Command::Recover(_) => {
+                unreachable!("handled above")
+            }
         }
     })
 }

@@ -355,18 +355,16 @@ pub(crate) mod tests {
     }
 
     fn tiny_tokenizer() -> Tokenizer {
-        let vocab = WORDS
-            .iter()
-            .enumerate()
-            .map(|(i, w)| ((*w).to_owned(), i as u32))
-            .collect();
+        let vocab: [(String, u32); WORDS.len()] =
+            std::array::from_fn(|i| (WORDS[i].to_owned(), i as u32));
         let model = WordPiece::builder()
             .vocab(vocab)
             .unk_token("[UNK]".into())
             .build()
             .expect("wordpiece");
         let mut t = Tokenizer::new(model);
-        t.with_normalizer(Some(BertNormalizer::default()));
+        t.with_normalizer(Some(BertNormalizer::default()))
+            .expect("normalizer");
         t.with_pre_tokenizer(Some(BertPreTokenizer));
         t.with_post_processor(Some(BertProcessing::new(
             ("[SEP]".into(), 3),

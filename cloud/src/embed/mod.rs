@@ -5,7 +5,7 @@
 //! embedder is an [`Embeddings`] matrix whose rows have unit norm, which is what the index
 //! ([`crate::index`]) searches.
 
-mod minilm;
+pub(crate) mod minilm;
 pub(crate) mod vectors;
 
 pub use minilm::{BATCH_SIZE, EmbedError, MiniLm};

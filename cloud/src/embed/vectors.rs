@@ -9,6 +9,8 @@ pub enum VectorsError {
     Ragged { len: usize, dim: usize },
     #[error("row {row} has a non-finite value")]
     NonFinite { row: usize },
+    #[error("row {row} is neither unit-norm nor zero")]
+    NotUnit { row: usize },
 }
 
 /// `rows × dim` values, row-major; every row has unit L2 norm, or is all zeros when its input
@@ -38,6 +40,25 @@ impl Embeddings {
             let norm = dot(v, v).sqrt();
             if norm > 0.0 {
                 v.iter_mut().for_each(|x| *x /= norm);
+            }
+        }
+        Ok(Self { dim, data })
+    }
+
+    /// Rows that are already unit-norm (or zero), kept bit for bit: for reading back a
+    /// matrix written earlier. A row whose norm is off by more than 1e-4 is rejected.
+    pub fn from_normalized(dim: usize, data: Vec<f32>) -> Result<Self, VectorsError> {
+        let checked = Self::normalize(dim, Vec::new()).map(|e| e.dim)?;
+        if data.len() % checked != 0 {
+            return Err(VectorsError::Ragged {
+                len: data.len(),
+                dim,
+            });
+        }
+        for (row, v) in data.chunks_exact(dim).enumerate() {
+            let norm = dot(v, v);
+            if !norm.is_finite() || (norm != 0.0 && (norm.sqrt() - 1.0).abs() > 1e-4) {
+                return Err(VectorsError::NotUnit { row });
             }
         }
         Ok(Self { dim, data })
@@ -99,8 +120,8 @@ pub fn dot(a: &[f32], b: &[f32]) -> f32 {
     let mut ca = a.chunks_exact(4);
     let mut cb = b.chunks_exact(4);
     for (x, y) in (&mut ca).zip(&mut cb) {
-        for k in 0..4 {
-            acc[k] += x[k] * y[k];
+        for ((s, a), b) in acc.iter_mut().zip(x).zip(y) {
+            *s += a * b;
         }
     }
     let tail: f32 = ca
@@ -138,6 +159,17 @@ mod tests {
         assert_eq!(
             Embeddings::normalize(1, vec![1.0, f32::NAN]),
             Err(VectorsError::NonFinite { row: 1 })
+        );
+    }
+
+    #[test]
+    fn normalised_rows_are_kept_bit_for_bit() {
+        let e = Embeddings::normalize(3, vec![1.0, 2.0, 3.0]).expect("valid");
+        let back = Embeddings::from_normalized(3, e.as_slice().to_vec()).expect("unit rows");
+        assert_eq!(back, e);
+        assert_eq!(
+            Embeddings::from_normalized(2, vec![1.0, 1.0]),
+            Err(VectorsError::NotUnit { row: 0 })
         );
     }
 

@@ -67,7 +67,11 @@ impl Prediction {
     fn from_json(v: &serde_json::Value) -> Self {
         let strings = |v: &serde_json::Value| -> Vec<String> {
             v.as_array()
-                .map(|a| a.iter().filter_map(|x| x.as_str().map(str::to_owned)).collect())
+                .map(|a| {
+                    a.iter()
+                        .filter_map(|x| x.as_str().map(str::to_owned))
+                        .collect()
+                })
                 .unwrap_or_default()
         };
         let locations = v
@@ -101,7 +105,9 @@ pub fn read_predictions(path: &Path) -> Result<BTreeMap<String, Prediction>, Eva
             .get("id")
             .and_then(|i| i.as_str())
             .map(str::to_owned)
-            .ok_or_else(|| <serde_json::Error as serde::de::Error>::custom("missing string `id`"))?;
+            .ok_or_else(|| {
+                <serde_json::Error as serde::de::Error>::custom("missing string `id`")
+            })?;
         Ok((id, Prediction::from_json(&v)))
     })?;
     Ok(rows.into_iter().collect())
@@ -189,7 +195,11 @@ impl GroupBy {
 
 fn f1(tp: usize, fp: usize, fn_: usize) -> f64 {
     let d = 2 * tp + fp + fn_;
-    if d == 0 { 0.0 } else { (2 * tp) as f64 / d as f64 }
+    if d == 0 {
+        0.0
+    } else {
+        (2 * tp) as f64 / d as f64
+    }
 }
 
 fn prf(pairs: &[(BTreeSet<String>, BTreeSet<String>)]) -> F1Scores {
@@ -211,7 +221,9 @@ fn prf(pairs: &[(BTreeSet<String>, BTreeSet<String>)]) -> F1Scores {
     } else {
         counts.values().map(|[t, p, f]| f1(*t, *p, *f)).sum::<f64>() / n as f64
     };
-    let [tp, fp, fn_] = counts.values().fold([0; 3], |a, c| [a[0] + c[0], a[1] + c[1], a[2] + c[2]]);
+    let [tp, fp, fn_] = counts
+        .values()
+        .fold([0; 3], |a, c| [a[0] + c[0], a[1] + c[1], a[2] + c[2]]);
     F1Scores {
         macro_f1,
         micro_f1: f1(tp, fp, fn_),
@@ -228,7 +240,11 @@ fn ratio(a: usize, b: usize) -> f64 {
 
 /// Scores `preds` (by id) against `golds`; a gold item without a prediction counts as an
 /// empty prediction.
-pub fn score(golds: &[GoldItem], preds: &BTreeMap<String, Prediction>, opts: ScoreOptions) -> Scores {
+pub fn score(
+    golds: &[GoldItem],
+    preds: &BTreeMap<String, Prediction>,
+    opts: ScoreOptions,
+) -> Scores {
     let mut org_pairs = Vec::new();
     let mut loc_pairs = Vec::new();
     let (mut top1, mut top3, mut over, mut npred, mut task_ok, mut missing) = (0, 0, 0, 0, 0, 0);
@@ -248,7 +264,12 @@ pub fn score(golds: &[GoldItem], preds: &BTreeMap<String, Prediction>, opts: Sco
         let pairs = |organs: &[String], locs: &BTreeMap<String, Vec<String>>| -> BTreeSet<String> {
             organs
                 .iter()
-                .flat_map(|o| locs.get(o).into_iter().flatten().map(move |l| format!("{o}:{l}")))
+                .flat_map(|o| {
+                    locs.get(o)
+                        .into_iter()
+                        .flatten()
+                        .map(move |l| format!("{o}:{l}"))
+                })
                 .collect()
         };
         loc_pairs.push((pairs(&go, &gold.locations), pairs(&po, &pred.locations)));
@@ -337,7 +358,12 @@ mod tests {
             organs: organs.iter().map(|s| (*s).to_owned()).collect(),
             locations: locs
                 .iter()
-                .map(|(o, ls)| ((*o).to_owned(), ls.iter().map(|s| (*s).to_owned()).collect()))
+                .map(|(o, ls)| {
+                    (
+                        (*o).to_owned(),
+                        ls.iter().map(|s| (*s).to_owned()).collect(),
+                    )
+                })
                 .collect(),
             task: task.into(),
             label_confidence: "high".into(),
@@ -356,16 +382,43 @@ mod tests {
     #[test]
     fn hand_computed_metrics() {
         let golds = [
-            gold("a", &["kidney_right", "kidney_left"], &[("kidney_right", &["whole"]), ("kidney_left", &["whole"])], "localization"),
+            gold(
+                "a",
+                &["kidney_right", "kidney_left"],
+                &[("kidney_right", &["whole"]), ("kidney_left", &["whole"])],
+                "localization",
+            ),
             gold("b", &["liver"], &[("liver", &["whole"])], "screening"),
-            gold("c", &["heart"], &[("heart", &["left_ventricle"])], "standard_view"),
+            gold(
+                "c",
+                &["heart"],
+                &[("heart", &["left_ventricle"])],
+                "standard_view",
+            ),
         ];
         let mut preds = BTreeMap::new();
-        preds.insert("a".into(), pred(&["kidney_left", "ureter"], &[("kidney_left", &["whole"])], Some("localization")));
-        preds.insert("b".into(), pred(&["gallbladder", "liver"], &[("liver", &["whole"])], Some("localization")));
+        preds.insert(
+            "a".into(),
+            pred(
+                &["kidney_left", "ureter"],
+                &[("kidney_left", &["whole"])],
+                Some("localization"),
+            ),
+        );
+        preds.insert(
+            "b".into(),
+            pred(
+                &["gallbladder", "liver"],
+                &[("liver", &["whole"])],
+                Some("localization"),
+            ),
+        );
         let s = score(&golds, &preds, ScoreOptions::default());
         assert_eq!(s.missing_predictions, 1);
-        assert!((s.primary_top1_accuracy - 1.0 / 3.0).abs() < 1e-12, "either kidney is primary");
+        assert!(
+            (s.primary_top1_accuracy - 1.0 / 3.0).abs() < 1e-12,
+            "either kidney is primary"
+        );
         assert!((s.primary_top3_recall - 2.0 / 3.0).abs() < 1e-12);
         assert_eq!((s.organ.tp, s.organ.fp, s.organ.fn_), (2, 2, 2));
         assert!((s.organ.micro_f1 - 0.5).abs() < 1e-12);
@@ -374,7 +427,14 @@ mod tests {
         assert!((s.organ.macro_f1 - 2.0 / 6.0).abs() < 1e-12);
         assert!((s.overgeneration_rate - 0.5).abs() < 1e-12);
         assert!((s.task_accuracy - 1.0 / 3.0).abs() < 1e-12);
-        let top1 = score(&golds, &preds, ScoreOptions { k: Some(1), strict: false });
+        let top1 = score(
+            &golds,
+            &preds,
+            ScoreOptions {
+                k: Some(1),
+                strict: false,
+            },
+        );
         assert_eq!(top1.organ.fp, 1);
         assert_eq!(top1.location.tp, 1, "liver:whole is dropped with liver");
     }

@@ -180,7 +180,10 @@ pub fn normalise(
             }
         } else {
             out.add(o, &ls);
-            if o == "heart" && ls.iter().any(|l| matches!(*l, "pericardium" | "pericardial_cavity"))
+            if o == "heart"
+                && ls
+                    .iter()
+                    .any(|l| matches!(*l, "pericardium" | "pericardial_cavity"))
             {
                 out.add("pericardium", &["pericardial_cavity"]);
             }
@@ -201,16 +204,29 @@ mod tests {
     fn aliases_map_organs_and_locations() {
         let mut locs = BTreeMap::new();
         locs.insert("hip_joint".to_owned(), strings(&["left"]));
-        locs.insert("peritoneal_cavity".to_owned(), strings(&["morison_pouch", "hepatorenal_recess"]));
+        locs.insert(
+            "peritoneal_cavity".to_owned(),
+            strings(&["morison_pouch", "hepatorenal_recess"]),
+        );
         locs.insert("heart".to_owned(), strings(&["pericardium"]));
         let organs = strings(&["hip_joint", "peritoneal_cavity", "renal_artery", "heart"]);
         let n = normalise(&organs, &locs, false);
         assert_eq!(
             n.organs,
-            strings(&["joint", "peritoneal_cavity", "kidney_right", "kidney_left", "heart", "pericardium"])
+            strings(&[
+                "joint",
+                "peritoneal_cavity",
+                "kidney_right",
+                "kidney_left",
+                "heart",
+                "pericardium"
+            ])
         );
         assert_eq!(n.locations["joint"], strings(&["hip"]));
-        assert_eq!(n.locations["peritoneal_cavity"], strings(&["hepatorenal_recess"]));
+        assert_eq!(
+            n.locations["peritoneal_cavity"],
+            strings(&["hepatorenal_recess"])
+        );
         assert_eq!(n.locations["kidney_left"], strings(&["renal_artery"]));
         assert_eq!(n.locations["pericardium"], strings(&["pericardial_cavity"]));
         let strict = normalise(&organs, &locs, true);

@@ -32,6 +32,24 @@ pub struct OrganVote {
     pub locations: Vec<(LocationKey, f64)>,
 }
 
+/// Accumulated vote weight, the rank at which it was first seen (for ties), and its parts.
+#[derive(Debug, Default)]
+struct Tally<P> {
+    first: usize,
+    weight: f64,
+    parts: P,
+}
+
+impl<P: Default> Tally<P> {
+    fn new(first: usize) -> Self {
+        Self {
+            first,
+            weight: 0.0,
+            parts: P::default(),
+        }
+    }
+}
+
 /// Aggregates `retrieved` into organs ranked by share (ties by first retrieval), each with
 /// its ranked locations. Empty when nothing was retrieved.
 pub fn aggregate(retrieved: &[Retrieved<'_>], temperature: f64) -> Vec<OrganVote> {
@@ -43,30 +61,32 @@ pub fn aggregate(retrieved: &[Retrieved<'_>], temperature: f64) -> Vec<OrganVote
         return Vec::new();
     };
     let t = temperature.max(f64::MIN_POSITIVE);
-    // organ → (first rank, weight, location → weight)
-    let mut organs: BTreeMap<OrganKey, (usize, f64, BTreeMap<LocationKey, (usize, f64)>)> =
+    let mut organs: BTreeMap<OrganKey, Tally<BTreeMap<LocationKey, Tally<()>>>> =
         BTreeMap::new();
     let mut total = 0.0;
     for (rank, r) in retrieved.iter().enumerate() {
         let w = ((f64::from(r.score) - best) / t).exp();
         total += w;
-        let entry = organs
-            .entry(r.unit.organ)
-            .or_insert_with(|| (rank, 0.0, BTreeMap::new()));
-        entry.1 += w;
+        let organ = organs.entry(r.unit.organ).or_insert_with(|| Tally::new(rank));
+        organ.weight += w;
         let locations = &r.unit.locations;
         let each = w / locations.len().max(1) as f64;
         for (j, l) in locations.iter().enumerate() {
-            let e = entry.2.entry(l.clone()).or_insert((rank * 64 + j, 0.0));
-            e.1 += each;
+            // Order of first mention: by rank, then position in the unit (sets are small).
+            let first = rank * 1024 + j.min(1023);
+            let loc = organ
+                .parts
+                .entry(l.clone())
+                .or_insert_with(|| Tally::new(first));
+            loc.weight += each;
         }
     }
     let mut out: Vec<(usize, OrganVote)> = organs
         .into_iter()
-        .map(|(organ, (first, weight, locs))| {
-            let mut locs: Vec<(usize, LocationKey, f64)> = locs
+        .map(|(organ, Tally { first, weight, parts })| {
+            let mut locs: Vec<(usize, LocationKey, f64)> = parts
                 .into_iter()
-                .map(|(l, (first, w))| (first, l, w / weight))
+                .map(|(l, t)| (t.first, l, t.weight / weight))
                 .collect();
             locs.sort_by(|a, b| b.2.total_cmp(&a.2).then(a.0.cmp(&b.0)));
             let mut locations: Vec<(LocationKey, f64)> =

@@ -82,10 +82,7 @@ impl PredictionLine {
 #[derive(Debug, thiserror::Error)]
 pub enum JsonlError {
     #[error("input line {line}: {source}")]
-    Read {
-        line: usize,
-        source: std::io::Error,
-    },
+    Read { line: usize, source: std::io::Error },
     #[error("input line {line}: {source}")]
     Parse {
         line: usize,
@@ -111,12 +108,18 @@ pub fn ground_jsonl(
 ) -> Result<BatchSummary, JsonlError> {
     let mut summary = BatchSummary::default();
     for (i, line) in input.lines().enumerate() {
-        let line = line.map_err(|source| JsonlError::Read { line: i + 1, source })?;
+        let line = line.map_err(|source| JsonlError::Read {
+            line: i + 1,
+            source,
+        })?;
         if line.trim().is_empty() {
             continue;
         }
-        let item: ComplaintLine = serde_json::from_str(&line)
-            .map_err(|source| JsonlError::Parse { line: i + 1, source })?;
+        let item: ComplaintLine =
+            serde_json::from_str(&line).map_err(|source| JsonlError::Parse {
+                line: i + 1,
+                source,
+            })?;
         let out = match grounder.ground(&item.text) {
             Ok(g) => {
                 summary.grounded += 1;
@@ -180,7 +183,13 @@ mod tests {
         );
         let mut out = Vec::new();
         let s = ground_jsonl(&grounder(), input.as_bytes(), &mut out).expect("batch");
-        assert_eq!(s, BatchSummary { grounded: 2, failed: 1 });
+        assert_eq!(
+            s,
+            BatchSummary {
+                grounded: 2,
+                failed: 1
+            }
+        );
         let lines: Vec<PredictionLine> = String::from_utf8(out)
             .expect("utf8")
             .lines()
@@ -190,7 +199,10 @@ mod tests {
         assert_eq!(ids, ["a1", "a2", "a3"]);
         assert_eq!(lines[0].organs[0].as_str(), "testis");
         assert_eq!(lines[0].task, Some(TaskType::Localization));
-        assert_eq!(lines[0].locations[&lines[0].organs[0]], [LocationKey::WHOLE]);
+        assert_eq!(
+            lines[0].locations[&lines[0].organs[0]],
+            [LocationKey::WHOLE]
+        );
         assert!(lines[1].organs.is_empty() && lines[1].error.is_some());
         assert_eq!(lines[2].organs[0].as_str(), "liver");
     }

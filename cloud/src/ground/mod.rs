@@ -391,9 +391,21 @@ mod tests {
             unit("pain after fatty meals", "gallbladder", &["whole"]),
             unit("yellow skin and eyes", "liver", &["whole"]),
             unit("blood in the urine", "urinary_bladder", &["wall"]),
-            unit("flank pain radiating to the groin", "kidney_right", &["renal_pelvis"]),
-            unit("flank pain radiating to the groin", "ureter", &["proximal_ureter"]),
-            unit("swollen painful calf", "lower_limb_veins", &["popliteal_vein"]),
+            unit(
+                "flank pain radiating to the groin",
+                "kidney_right",
+                &["renal_pelvis"],
+            ),
+            unit(
+                "flank pain radiating to the groin",
+                "ureter",
+                &["proximal_ureter"],
+            ),
+            unit(
+                "swollen painful calf",
+                "lower_limb_veins",
+                &["popliteal_vein"],
+            ),
         ])
         // A toy database has tiny BM25 scores: count any shared word as fully relevant.
         .with_params(GroundingParams {
@@ -407,7 +419,9 @@ mod tests {
 
     #[test]
     fn grounds_to_the_best_voted_organ_with_valid_parts() {
-        let g = lexical().ground("Sharp pain after fatty meals").expect("grounded");
+        let g = lexical()
+            .ground("Sharp pain after fatty meals")
+            .expect("grounded");
         assert_eq!(g.primary.organ.as_str(), "gallbladder");
         assert_eq!(g.primary.task, TaskType::Localization);
         for t in g.targets() {
@@ -423,7 +437,9 @@ mod tests {
 
     #[test]
     fn secondary_targets_are_cut_not_padded() {
-        let g = lexical().ground("flank pain radiating to the groin").expect("grounded");
+        let g = lexical()
+            .ground("flank pain radiating to the groin")
+            .expect("grounded");
         let organs: Vec<&str> = g.targets().map(|t| t.organ.as_str()).collect();
         assert_eq!(organs.len(), 2, "{organs:?}");
         assert!(organs.contains(&"kidney_right") && organs.contains(&"ureter"));
@@ -442,7 +458,10 @@ mod tests {
             g.ground("pain\u{0}\u{1}binary"),
             Err(GroundError::NotText { at: 4, code: 0 })
         ));
-        assert!(matches!(g.ground("xyzzy plugh"), Err(GroundError::NoEvidence)));
+        assert!(matches!(
+            g.ground("xyzzy plugh"),
+            Err(GroundError::NoEvidence)
+        ));
     }
 
     #[test]
@@ -463,7 +482,10 @@ mod tests {
         assert_eq!(r.at(0.0), 0.0);
         assert!((r.at(0.4) - 0.5).abs() < 1e-12);
         assert_eq!(r.at(0.9), 1.0);
-        let step = Ramp { zero: 1.0, one: 1.0 };
+        let step = Ramp {
+            zero: 1.0,
+            one: 1.0,
+        };
         assert_eq!((step.at(0.5), step.at(1.0)), (0.0, 1.0));
         assert_eq!(truncate("héllo", 2), "h");
     }

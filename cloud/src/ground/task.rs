@@ -193,10 +193,7 @@ mod tests {
             task("Ultrasound-guided biopsy of a thyroid nodule"),
             TaskType::Guidance
         );
-        assert_eq!(
-            task("Follow-up of a known renal cyst"),
-            TaskType::FollowUp
-        );
+        assert_eq!(task("Follow-up of a known renal cyst"), TaskType::FollowUp);
         assert_eq!(
             task("Echocardiogram for shortness of breath"),
             TaskType::StandardView
@@ -210,13 +207,19 @@ mod tests {
             TaskType::Localization
         );
         // Trauma outranks the procedure it may need.
-        assert_eq!(task("trauma patient, needle decompression"), TaskType::FastExam);
+        assert_eq!(
+            task("trauma patient, needle decompression"),
+            TaskType::FastExam
+        );
     }
 
     #[test]
     fn cues_match_whole_words_only() {
         // "echo" must not fire inside "echogenic", nor "screen" inside "screening" twice.
-        assert_eq!(task("echogenic focus in the kidney"), TaskType::Localization);
+        assert_eq!(
+            task("echogenic focus in the kidney"),
+            TaskType::Localization
+        );
         let inf = infer_task("screening for abdominal aortic aneurysm");
         assert_eq!(inf.task, TaskType::Screening);
         assert_eq!(inf.cue, Some("screening"));

@@ -199,7 +199,7 @@ fn read(path: &Path, key: &str, dim: usize, rows: usize) -> Option<Embeddings> {
         .map(|c| c.try_into().map(f32::from_le_bytes))
         .collect::<Result<Vec<f32>, _>>()
         .ok()?;
-    Embeddings::normalize(dim, data).ok()
+    Embeddings::from_normalized(dim, data).ok()
 }
 
 /// Writes the matrix to `path` through a temporary file, so a reader never sees half a file.

@@ -17,13 +17,13 @@ pub struct IvfParams {
 }
 
 impl IvfParams {
-    /// The usual choice for `rows` vectors: about √rows lists, an eighth of them probed,
+    /// The usual choice for `rows` vectors: about √rows lists, a quarter of them probed,
     /// ten k-means iterations.
     pub fn for_rows(rows: usize) -> Self {
         let lists = (rows as f64).sqrt().ceil().max(1.0) as usize;
         Self {
             lists,
-            probes: lists.div_ceil(8),
+            probes: lists.div_ceil(4),
             iterations: 10,
         }
     }

@@ -26,6 +26,7 @@ pub mod acs;
 pub mod asset;
 mod data;
 pub mod error;
+pub mod fit;
 pub mod macros;
 mod model;
 mod skeleton;

@@ -12,6 +12,10 @@ use super::skeleton::bone_rotation;
 use super::transform::JointTransform;
 use super::{asset, source};
 
+/// One joint's skinning transform `G_rest⁻¹ G_pose`: column-convention linear part and
+/// translation.
+type Skinning = (Matrix3<f64>, Vector3<f64>);
+
 /// Coefficients below this are treated as zero (round-off of the weight products).
 const MIN_COEFFICIENT: f64 = 1e-9;
 
@@ -165,7 +169,12 @@ pub struct ShapedBody<'m> {
     rest: Vec<RestJoint>,
 }
 
-impl ShapedBody<'_> {
+impl<'m> ShapedBody<'m> {
+    /// The model this body was shaped from.
+    pub fn model(&self) -> &'m BodyModel {
+        self.model
+    }
+
     /// Skin vertices at rest, metres, model frame.
     pub fn skin(&self) -> &[Point3<f64>] {
         &self.skin
@@ -251,6 +260,40 @@ impl ShapedBody<'_> {
         global: &[JointTransform],
         out: &mut Vec<Point3<f64>>,
     ) -> Result<(), BodyError> {
+        let skinning = self.skinning_matrices(global)?;
+        out.clear();
+        out.reserve(self.skin.len());
+        out.extend((0..self.skin.len()).map(|v| self.skin_vertex(&skinning, v)));
+        Ok(())
+    }
+
+    /// Linear blend skinning of the skin vertices `vertices` only, into `out` (cleared first),
+    /// in the order given; the same rule as [`skin_into`](Self::skin_into).
+    pub fn skin_vertices_into(
+        &self,
+        global: &[JointTransform],
+        vertices: &[u32],
+        out: &mut Vec<Point3<f64>>,
+    ) -> Result<(), BodyError> {
+        if let Some(&bad) = vertices.iter().find(|&&v| v as usize >= self.skin.len()) {
+            return Err(BodyError::Pose(format!(
+                "skin vertex {bad} of {}",
+                self.skin.len()
+            )));
+        }
+        let skinning = self.skinning_matrices(global)?;
+        out.clear();
+        out.extend(
+            vertices
+                .iter()
+                .map(|&v| self.skin_vertex(&skinning, v as usize)),
+        );
+        Ok(())
+    }
+
+    /// `G_rest_j^{-1} G_pose_j` of every joint as column-convention linear part and
+    /// translation.
+    fn skinning_matrices(&self, global: &[JointTransform]) -> Result<Vec<Skinning>, BodyError> {
         if global.len() != self.rest.len() {
             return Err(BodyError::Pose(format!(
                 "{} joint transforms for {} joints",
@@ -258,7 +301,7 @@ impl ShapedBody<'_> {
                 self.rest.len()
             )));
         }
-        let skinning: Vec<(Matrix3<f64>, Vector3<f64>)> = self
+        Ok(self
             .rest
             .iter()
             .zip(global)
@@ -266,25 +309,24 @@ impl ShapedBody<'_> {
                 let s = j.frame.inverse().then(g);
                 (s.linear(), *s.translation())
             })
-            .collect();
+            .collect())
+    }
+
+    /// One skinned vertex; `v` is a valid skin index.
+    fn skin_vertex(&self, skinning: &[Skinning], v: usize) -> Point3<f64> {
         let w = &self.model.data.weights;
-        out.clear();
-        out.reserve(self.skin.len());
-        for (v, p) in self.skin.iter().enumerate() {
-            let mut a = Matrix3::zeros();
-            let mut t = Vector3::zeros();
-            let mut total = 0.0;
-            for k in w.start[v] as usize..w.start[v + 1] as usize {
-                let (m, tr) = &skinning[w.joint[k] as usize];
-                let wk = f64::from(w.weight[k]);
-                a += m * wk;
-                t += tr * wk;
-                total += wk;
-            }
-            // The stored f32 weights sum to 1 only to f32 precision.
-            out.push(Point3::from((a * p.coords + t) / total));
+        let mut a = Matrix3::zeros();
+        let mut t = Vector3::zeros();
+        let mut total = 0.0;
+        for k in w.start[v] as usize..w.start[v + 1] as usize {
+            let (m, tr) = &skinning[w.joint[k] as usize];
+            let wk = f64::from(w.weight[k]);
+            a += m * wk;
+            t += tr * wk;
+            total += wk;
         }
-        Ok(())
+        // The stored f32 weights sum to 1 only to f32 precision.
+        Point3::from((a * self.skin[v].coords + t) / total)
     }
 }
 

@@ -27,7 +27,7 @@ use std::path::Path;
 use std::str::FromStr;
 
 pub use error::MeshError;
-pub use trimesh::TriMesh;
+pub use trimesh::{TriMesh, vertex_normals};
 
 /// Accepted range of the largest bounding-box side of a whole-body skin, metres.
 pub const SKIN_EXTENT_M: std::ops::RangeInclusive<f64> = 0.3..=5.0;

@@ -57,7 +57,8 @@ fn assert_cube(mesh: &TriMesh, s: f64) {
     for (p, n) in mesh.vertices().iter().zip(mesh.normals()) {
         assert!((n.norm() - 1.0).abs() < 1e-12);
         let outward = (p - centre).normalize();
-        assert!(n.dot(&outward) > 0.99, "corner normal {n:?} at {p:?}");
+        // Area weighting over the fan triangulation tilts corner normals off the diagonal.
+        assert!(n.dot(&outward) > 0.8, "corner normal {n:?} at {p:?}");
     }
     mesh.to_schema().validate().unwrap();
 }
@@ -110,7 +111,7 @@ fn ply_binary(big_endian: bool) -> Vec<u8> {
         6,
     )
     .into_bytes();
-    let mut put = |b: &mut Vec<u8>, le: &[u8], be: &[u8]| {
+    let put = |b: &mut Vec<u8>, le: &[u8], be: &[u8]| {
         b.extend_from_slice(if big_endian { be } else { le });
     };
     for c in corners(0.5) {

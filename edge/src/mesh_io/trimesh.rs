@@ -69,6 +69,31 @@ impl TriMesh {
         })
     }
 
+    /// A mesh from vertices (metres) and triangles held in memory, for example a posed body
+    /// or the wire [`Mesh`] of an observation; `source` names it in errors. The same checks,
+    /// welding and orientation as [`read`](super::read).
+    pub fn new(
+        source: impl AsRef<Path>,
+        vertices: &[Point3<f64>],
+        triangles: &[[u32; 3]],
+    ) -> Result<Self, MeshError> {
+        let raw = RawMesh {
+            positions: vertices.iter().map(|p| [p.x, p.y, p.z]).collect(),
+            triangles: triangles.iter().map(|t| t.map(u64::from)).collect(),
+        };
+        Self::from_raw(source.as_ref(), raw, Units::M)
+    }
+
+    /// A mesh from the wire type (its vertices and triangles; normals are recomputed).
+    pub fn from_schema(source: impl AsRef<Path>, mesh: &Mesh) -> Result<Self, MeshError> {
+        let vertices: Vec<Point3<f64>> = mesh
+            .vertices
+            .iter()
+            .map(|v| Point3::from(v.map(f64::from)))
+            .collect();
+        Self::new(source, &vertices, &mesh.triangles)
+    }
+
     /// Vertices, metres.
     pub fn vertices(&self) -> &[Point3<f64>] {
         &self.vertices
@@ -239,9 +264,11 @@ fn signed_volume(vertices: &[Point3<f64>], triangles: &[[u32; 3]]) -> f64 {
         / 6.0
 }
 
-/// Area-weighted vertex normals; a vertex whose incident faces all have zero area gets the
-/// direction from the centroid (or +y at the centroid itself).
-fn vertex_normals(vertices: &[Point3<f64>], triangles: &[[u32; 3]]) -> Vec<Vector3<f64>> {
+/// Unit vertex normals of a mesh whose triangles wind counter-clockwise seen from outside:
+/// area-weighted means of the incident face normals. A vertex whose incident faces all have
+/// zero area, or that no triangle uses, gets the direction from the centroid (or +y at the
+/// centroid itself). `vertices` must not be empty and `triangles` must index it.
+pub fn vertex_normals(vertices: &[Point3<f64>], triangles: &[[u32; 3]]) -> Vec<Vector3<f64>> {
     let mut sums = vec![Vector3::zeros(); vertices.len()];
     for t in triangles {
         let n = face_normal(vertices, t);

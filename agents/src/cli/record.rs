@@ -1,0 +1,56 @@
+//! `same record [--key KEYEXPR] --out DIR`: record live messages to MCAP until Ctrl-C.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use same_schemas::{AgentId, KeyFilter};
+
+use crate::recorder::{self, RecorderConfig};
+use crate::runtime::{Bus, ZenohArgs, shutdown};
+
+/// Options of `same record`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Key expression to record.
+    #[arg(long = "key", default_value_t = KeyFilter::all().to_string())]
+    pub keyexpr: String,
+    /// Output directory of the MCAP files.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// File name prefix.
+    #[arg(long, default_value = "same")]
+    pub prefix: String,
+    /// Rotate files past this size, MiB.
+    #[arg(long, default_value_t = 512)]
+    pub max_file_mib: u64,
+    /// This recorder's agent id (default: random).
+    #[arg(long)]
+    pub agent_id: Option<AgentId>,
+}
+
+pub async fn run(zenoh: &ZenohArgs, args: Args) -> anyhow::Result<ExitCode> {
+    let session = zenoh.open().await?;
+    let bus = Bus::new(session.clone(), crate::producer("same-recorder"));
+    let config = RecorderConfig {
+        keyexpr: args.keyexpr,
+        out_dir: args.out,
+        prefix: args.prefix,
+        max_file_bytes: args.max_file_mib.saturating_mul(1024 * 1024),
+        agent: args.agent_id.unwrap_or_else(AgentId::random),
+    };
+    let report = recorder::run(&bus, &config, shutdown::signal()).await?;
+    for file in &report.files {
+        println!("{}", file.display());
+    }
+    eprintln!(
+        "recorded {} messages ({} undecoded) in {} files",
+        report.messages,
+        report.undecoded,
+        report.files.len()
+    );
+    session
+        .close()
+        .await
+        .map_err(|e| anyhow::anyhow!("closing the session: {e}"))?;
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,204 @@
+//! Cohort subjects and the cohort directory format.
+//!
+//! A cohort directory holds `cohort.tsv`, tab-separated, one subject per row:
+//!
+//! | column | meaning |
+//! |---|---|
+//! | `subject` | id (`[A-Za-z0-9_.-]`, unique) |
+//! | `kind` | `nifti` (a label map) or `meshes` (a folder of organ meshes) |
+//! | `path` | the `.nii`/`.nii.gz` label map, or the mesh folder; relative to the directory |
+//! | `labels` | `nifti`: the label table (`id`, `group`[, `name`] columns); `meshes`: `-` |
+//! | `table` | `nifti`: `icrp` or `totalsegmentator` (how organ names are read); `meshes`: `-` |
+//!
+//! Lines starting with `#` are comments. Every subject is imported into the *cohort frame*:
+//! metres, the scanner's (or library's) own origin, with body axes +x the subject's left,
+//! +y superior, +z anterior (see [`import`](super::import)).
+
+pub mod virtual_population;
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use nalgebra::Point3;
+use same_schemas::vocab::OrganKey;
+use same_schemas::{Frame, Mesh};
+
+use super::error::AriError;
+use super::import::{self, ImportConfig, labels::TableKind};
+use super::skeleton::PartialSkeleton;
+
+/// A triangle surface in the cohort frame, metres; at least one triangle, indices in range.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Surface {
+    vertices: Vec<Point3<f64>>,
+    triangles: Vec<[u32; 3]>,
+}
+
+impl Surface {
+    pub fn new(vertices: Vec<Point3<f64>>, triangles: Vec<[u32; 3]>) -> Result<Self, String> {
+        if triangles.is_empty() {
+            return Err("a surface needs at least one triangle".into());
+        }
+        if let Some(t) = triangles
+            .iter()
+            .find(|t| t.iter().any(|&i| i as usize >= vertices.len()))
+        {
+            return Err(format!("triangle {t:?} indexes past {} vertices", vertices.len()));
+        }
+        if vertices.iter().any(|p| !p.iter().all(|c| c.is_finite())) {
+            return Err("non-finite vertex".into());
+        }
+        Ok(Surface {
+            vertices,
+            triangles,
+        })
+    }
+
+    pub fn vertices(&self) -> &[Point3<f64>] {
+        &self.vertices
+    }
+
+    pub fn triangles(&self) -> &[[u32; 3]] {
+        &self.triangles
+    }
+
+    pub fn bounding_box(&self) -> (Point3<f64>, Point3<f64>) {
+        self.vertices.iter().fold(
+            (Point3::from([f64::INFINITY; 3]), Point3::from([f64::NEG_INFINITY; 3])),
+            |(lo, hi), p| (lo.inf(p), hi.sup(p)),
+        )
+    }
+
+    /// The same surface with every vertex mapped by `f`.
+    pub fn map(&self, f: impl Fn(&Point3<f64>) -> Point3<f64>) -> Surface {
+        Surface {
+            vertices: self.vertices.iter().map(f).collect(),
+            triangles: self.triangles.clone(),
+        }
+    }
+
+    /// The wire mesh in `frame` (vertices as `f32` metres).
+    pub fn to_wire(&self, frame: Frame) -> Mesh {
+        Mesh {
+            frame,
+            vertices: self
+                .vertices
+                .iter()
+                .map(|p| [p.x as f32, p.y as f32, p.z as f32])
+                .collect(),
+            triangles: self.triangles.clone(),
+            normals: None,
+        }
+    }
+}
+
+/// One imported (or virtual) subject, in the cohort frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Subject {
+    pub id: String,
+    /// For a virtual subject of the [`virtual_population`], the real subject it was made from.
+    pub derived_from: Option<String>,
+    pub organs: BTreeMap<OrganKey, Surface>,
+    /// Bone key (`rib_cage`, `sternum`, `spine`, `pelvis`, `sacrum`) to surface.
+    pub bones: BTreeMap<String, Surface>,
+    pub skin: Option<Surface>,
+    pub skeleton: PartialSkeleton,
+    /// What the import skipped, and why.
+    pub notes: Vec<String>,
+}
+
+impl Subject {
+    /// Whether this is a virtual (synthetic) subject.
+    pub fn is_synthetic(&self) -> bool {
+        self.derived_from.is_some()
+    }
+
+    /// The id of the real subject behind this one (its own id for a real subject).
+    pub fn real_id(&self) -> &str {
+        self.derived_from.as_deref().unwrap_or(&self.id)
+    }
+}
+
+/// One row of `cohort.tsv`.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SubjectSource {
+    Nifti {
+        volume: PathBuf,
+        labels: PathBuf,
+        table: TableKind,
+    },
+    Meshes {
+        dir: PathBuf,
+    },
+}
+
+/// A parsed cohort directory.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CohortManifest {
+    pub subjects: Vec<(String, SubjectSource)>,
+}
+
+impl CohortManifest {
+    /// Reads `DIR/cohort.tsv`.
+    pub fn read(dir: &Path) -> Result<Self, AriError> {
+        let path = dir.join("cohort.tsv");
+        let text = std::fs::read_to_string(&path).map_err(|e| AriError::io(&path, e))?;
+        let err = |message: String| AriError::Cohort {
+            path: path.clone(),
+            message,
+        };
+        let mut subjects: Vec<(String, SubjectSource)> = Vec::new();
+        let mut lines = text
+            .lines()
+            .filter(|l| !l.trim().is_empty() && !l.starts_with('#'));
+        let header: Vec<&str> = lines
+            .next()
+            .ok_or_else(|| err("empty".into()))?
+            .split('\t')
+            .collect();
+        if header != ["subject", "kind", "path", "labels", "table"] {
+            return Err(err(format!("header {header:?}")));
+        }
+        for line in lines {
+            let f: Vec<&str> = line.split('\t').map(str::trim).collect();
+            let [id, kind, p, labels, table] = f.as_slice() else {
+                return Err(err(format!("row `{line}` has {} columns, not 5", f.len())));
+            };
+            let valid_id = !id.is_empty()
+                && id.len() <= 64
+                && id
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || "_.-".contains(c));
+            if !valid_id || subjects.iter().any(|(s, _)| s == id) {
+                return Err(err(format!("invalid or repeated subject id `{id}`")));
+            }
+            let source = match *kind {
+                "nifti" => SubjectSource::Nifti {
+                    volume: dir.join(p),
+                    labels: dir.join(labels),
+                    table: TableKind::parse(table)
+                        .ok_or_else(|| err(format!("{id}: unknown table `{table}`")))?,
+                },
+                "meshes" => SubjectSource::Meshes { dir: dir.join(p) },
+                other => return Err(err(format!("{id}: unknown kind `{other}`"))),
+            };
+            subjects.push(((*id).to_owned(), source));
+        }
+        Ok(CohortManifest { subjects })
+    }
+
+    /// Imports every subject, in manifest order.
+    pub fn import(&self, config: &ImportConfig) -> Result<Vec<Subject>, AriError> {
+        self.subjects
+            .iter()
+            .map(|(id, source)| match source {
+                SubjectSource::Nifti {
+                    volume,
+                    labels,
+                    table,
+                } => import::nifti_subject(id, volume, labels, *table, config),
+                SubjectSource::Meshes { dir } => import::mesh_subject(id, dir),
+            })
+            .collect()
+    }
+}

@@ -1,0 +1,278 @@
+//! Low-dimensional decomposition of one organ instance against its template (paper, Methods
+//! "Low-dimensional organ representation"): rotation `R_ik` (Kabsch), centroid displacement
+//! `Δc_ik` and anisotropic log-scale `ℓ_ik`, all in the subject's ACS.
+//!
+//! The paper aligns topology-consistent instances after a non-rigid template registration.
+//! Our cohort meshes share no topology, so correspondences come from rigid ICP: each template
+//! vertex is paired with its nearest instance vertex and Kabsch is re-solved until the RMSE
+//! settles. The rest follows the paper's equations:
+//!
+//! * Kabsch: `R, t = argmin ‖V_temp Rᵀ + t − V_inst‖_F` over paired rows;
+//! * `Δc = c(V_inst) − c(V_temp)`, `c` the vertex centroid;
+//! * `Ṽ = (V_inst − t) R`, `s = Std_axis(Ṽ − c(Ṽ)) / (Std_axis(V_temp − c(V_temp)) + ε)`,
+//!   `ℓ = log s` (per template axis).
+
+use nalgebra::{Matrix3, Point3, Rotation3, Vector3};
+
+use super::error::AriError;
+
+/// `ε` of the scale ratio, metres.
+pub const SCALE_EPSILON_M: f64 = 1e-9;
+/// Points of each mesh used for ICP correspondences (an even stride over the vertices).
+pub const ICP_POINTS: usize = 600;
+/// ICP iterations at most.
+pub const ICP_MAX_ITERATIONS: usize = 40;
+/// ICP stops when the RMSE changes by less than this, metres.
+pub const ICP_TOLERANCE_M: f64 = 1e-7;
+
+/// A rigid transform in the paper's notation: `v ↦ v Rᵀ + t` on row vectors (`R v + t`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rigid {
+    pub rotation: Rotation3<f64>,
+    pub translation: Vector3<f64>,
+}
+
+impl Rigid {
+    pub fn apply(&self, p: &Point3<f64>) -> Point3<f64> {
+        self.rotation * p + self.translation
+    }
+}
+
+/// The vertex centroid `c(V)`.
+pub fn centroid(points: &[Point3<f64>]) -> Point3<f64> {
+    let sum = points
+        .iter()
+        .fold(Vector3::zeros(), |acc, p| acc + p.coords);
+    Point3::from(sum / points.len().max(1) as f64)
+}
+
+/// The axis-wise (population) standard deviation of `points` about their centroid.
+pub fn axis_std(points: &[Point3<f64>]) -> Vector3<f64> {
+    let c = centroid(points);
+    let var = points.iter().fold(Vector3::zeros(), |acc, p| {
+        acc + (p - c).component_mul(&(p - c))
+    }) / points.len().max(1) as f64;
+    var.map(f64::sqrt)
+}
+
+/// Kabsch: the proper rotation and translation minimising `Σ ‖R p_i + t − q_i‖²` over paired
+/// points (at least three, not all collinear for a unique answer).
+pub fn kabsch(p: &[Point3<f64>], q: &[Point3<f64>]) -> Result<Rigid, AriError> {
+    if p.len() != q.len() || p.len() < 3 {
+        return Err(AriError::Training {
+            organ: String::new(),
+            message: format!("Kabsch needs ≥ 3 pairs, got {} and {}", p.len(), q.len()),
+        });
+    }
+    let (cp, cq) = (centroid(p), centroid(q));
+    let h = p.iter().zip(q).fold(Matrix3::zeros(), |acc, (a, b)| {
+        acc + (a - cp) * (b - cq).transpose()
+    });
+    let svd = h.svd(true, true);
+    let (Some(u), Some(v_t)) = (svd.u, svd.v_t) else {
+        return Err(AriError::Training {
+            organ: String::new(),
+            message: "Kabsch SVD did not converge".into(),
+        });
+    };
+    let v = v_t.transpose();
+    let d = (v * u.transpose()).determinant().signum();
+    let r = v * Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, d)) * u.transpose();
+    let rotation = Rotation3::from_matrix_unchecked(r);
+    Ok(Rigid {
+        rotation,
+        translation: cq.coords - rotation * cp.coords,
+    })
+}
+
+/// Every `stride`-th point, so that at most `max` remain (deterministic).
+pub fn subsample(points: &[Point3<f64>], max: usize) -> Vec<Point3<f64>> {
+    let stride = points.len().div_ceil(max.max(1)).max(1);
+    points.iter().step_by(stride).copied().collect()
+}
+
+fn nearest<'a>(p: &Point3<f64>, candidates: &'a [Point3<f64>]) -> &'a Point3<f64> {
+    let mut best = &candidates[0];
+    let mut best_d = f64::INFINITY;
+    for c in candidates {
+        let d = (c - p).norm_squared();
+        if d < best_d {
+            best_d = d;
+            best = c;
+        }
+    }
+    best
+}
+
+/// Rigid ICP of `template` onto `instance`, started from the centroid offset; returns the
+/// transform and the RMSE of the final correspondences (metres).
+pub fn icp(template: &[Point3<f64>], instance: &[Point3<f64>]) -> Result<(Rigid, f64), AriError> {
+    let t = subsample(template, ICP_POINTS);
+    let s = subsample(instance, ICP_POINTS);
+    if t.len() < 3 || s.is_empty() {
+        return Err(AriError::Training {
+            organ: String::new(),
+            message: "ICP needs at least 3 template and 1 instance points".into(),
+        });
+    }
+    let mut rigid = Rigid {
+        rotation: Rotation3::identity(),
+        translation: centroid(&s) - centroid(&t),
+    };
+    let mut pairs = Vec::with_capacity(t.len());
+    let mut previous = f64::INFINITY;
+    let mut rmse = f64::INFINITY;
+    for _ in 0..ICP_MAX_ITERATIONS {
+        pairs.clear();
+        pairs.extend(t.iter().map(|p| *nearest(&rigid.apply(p), &s)));
+        rigid = kabsch(&t, &pairs)?;
+        rmse = (t
+            .iter()
+            .zip(&pairs)
+            .map(|(p, q)| (rigid.apply(p) - q).norm_squared())
+            .sum::<f64>()
+            / t.len() as f64)
+            .sqrt();
+        if (previous - rmse).abs() < ICP_TOLERANCE_M {
+            break;
+        }
+        previous = rmse;
+    }
+    Ok((rigid, rmse))
+}
+
+/// The template an organ is decomposed against, in the reference ACS (`V_temp^local`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TemplateStats {
+    /// `c(V_temp^local)`, metres.
+    pub centroid: Point3<f64>,
+    /// `Std_axis(V_temp^local − c)`, metres.
+    pub std: Vector3<f64>,
+}
+
+impl TemplateStats {
+    pub fn of(vertices: &[Point3<f64>]) -> Self {
+        TemplateStats {
+            centroid: centroid(vertices),
+            std: axis_std(vertices),
+        }
+    }
+}
+
+/// `{Δc, R, ℓ}` of one organ instance, with the alignment RMSE for quality control.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Decomposition {
+    /// `Δc = c(V_inst) − c(V_temp)`, ACS axes, metres.
+    pub delta_c: Vector3<f64>,
+    /// `R_ik`: template axes to the instance (column convention `R v`).
+    pub rotation: Rotation3<f64>,
+    /// `ℓ = log s` per template axis.
+    pub log_scale: Vector3<f64>,
+    /// RMSE of the rigid alignment, metres.
+    pub rmse: f64,
+}
+
+impl Decomposition {
+    /// The volume ratio `Π s` used by the outlier filter.
+    pub fn volume_ratio(&self) -> f64 {
+        self.log_scale.sum().exp()
+    }
+}
+
+/// Decomposes an instance (vertices in the subject's ACS) against the template (vertices in
+/// the reference ACS).
+pub fn decompose(
+    template: &[Point3<f64>],
+    stats: &TemplateStats,
+    instance: &[Point3<f64>],
+) -> Result<Decomposition, AriError> {
+    let (rigid, rmse) = icp(template, instance)?;
+    let aligned: Vec<Point3<f64>> = instance
+        .iter()
+        .map(|v| rigid.rotation.inverse() * (v - rigid.translation))
+        .collect();
+    let s = axis_std(&aligned).component_div(&stats.std.add_scalar(SCALE_EPSILON_M));
+    if s.iter().any(|x| !(x.is_finite() && *x > 0.0)) {
+        return Err(AriError::Training {
+            organ: String::new(),
+            message: format!("degenerate instance: axis scales {s:?}"),
+        });
+    }
+    Ok(Decomposition {
+        delta_c: centroid(instance) - stats.centroid,
+        rotation: rigid.rotation,
+        log_scale: s.map(f64::ln),
+        rmse,
+    })
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use nalgebra::UnitQuaternion;
+
+    /// An asymmetric point cloud: a box lattice with distinct side lengths, metres.
+    pub(crate) fn lattice() -> Vec<Point3<f64>> {
+        let mut v = Vec::new();
+        for i in 0..6 {
+            for j in 0..4 {
+                for k in 0..3 {
+                    v.push(Point3::new(
+                        0.02 * i as f64,
+                        0.012 * j as f64 + 0.001 * (i * i) as f64,
+                        0.008 * k as f64,
+                    ));
+                }
+            }
+        }
+        v
+    }
+
+    #[test]
+    fn kabsch_recovers_a_known_rotation() {
+        let p = lattice();
+        let r = Rotation3::from(UnitQuaternion::from_euler_angles(0.4, -0.3, 1.1));
+        let t = Vector3::new(0.1, -0.2, 0.3);
+        let q: Vec<_> = p.iter().map(|x| r * x + t).collect();
+        let fit = kabsch(&p, &q).unwrap();
+        assert!((fit.rotation.matrix() - r.matrix()).norm() < 1e-12);
+        assert!((fit.translation - t).norm() < 1e-12);
+        assert!((fit.rotation.matrix().determinant() - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn kabsch_never_returns_a_reflection() {
+        let p = lattice();
+        let q: Vec<_> = p.iter().map(|x| Point3::new(-x.x, x.y, x.z)).collect();
+        let fit = kabsch(&p, &q).unwrap();
+        assert!((fit.rotation.matrix().determinant() - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn scaled_and_shifted_instance_gives_known_descriptors() {
+        let template = lattice();
+        let stats = TemplateStats::of(&template);
+        let scale = Vector3::new(1.2, 0.9, 1.0);
+        let shift = Vector3::new(0.01, -0.02, 0.005);
+        let instance: Vec<_> = template
+            .iter()
+            .map(|p| stats.centroid + (p - stats.centroid).component_mul(&scale) + shift)
+            .collect();
+        let d = decompose(&template, &stats, &instance).unwrap();
+        assert!((d.delta_c - shift).norm() < 1e-12);
+        let expected = scale.map(f64::ln);
+        assert!((d.log_scale - expected).norm() < 0.02, "{:?}", d.log_scale);
+        assert!((d.volume_ratio() - scale.product()).abs() < 0.03);
+    }
+
+    #[test]
+    fn identical_instance_has_zero_descriptors() {
+        let template = lattice();
+        let stats = TemplateStats::of(&template);
+        let d = decompose(&template, &stats, &template).unwrap();
+        assert!(d.delta_c.norm() < 1e-15);
+        assert!(d.log_scale.norm() < 1e-9);
+        assert!(d.rmse < 1e-12);
+        assert!(d.rotation.angle() < 1e-9);
+    }
+}

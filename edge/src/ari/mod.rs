@@ -1,0 +1,32 @@
+//! Anatomical Representation Instantiation (ARI): a population prior of organ placement,
+//! scale and orientation conditioned on the skeleton, learned offline from a cohort and
+//! instantiated online for one patient (paper, Methods "Canonical anatomical representation
+//! and prior learning").
+//!
+//! Offline: [`cohort`] reads a cohort directory and [`import`]s each subject (NIfTI label
+//! maps meshed by marching cubes, or organ meshes) into the cohort frame with skeletal
+//! keypoints; [`cohort::virtual_population`] adds labelled virtual subjects; [`prior::train`]
+//! decomposes every organ ([`canonical`], [`decompose`]), featurises the skeleton
+//! ([`features`]), fits the regressors ([`regress`]) and writes a [`prior::PriorAsset`].
+//! Online: [`instantiate::Prior`] turns a rest-rig [`skeleton::Skeleton`] into
+//! [`same_schemas::OrganState`]s in `world`.
+//!
+//! Frames: the cohort frame is metres with body axes (+x the subject's left, +y superior,
+//! +z anterior) and the scanner's origin; `body` is the subject's ACS built from hips and
+//! shoulders exactly as [`crate::body::Acs`]; the prior's statistics live in ACS axes.
+
+pub mod canonical;
+pub mod cohort;
+pub mod decompose;
+pub mod error;
+pub mod features;
+pub mod import;
+pub mod instantiate;
+pub mod prior;
+pub mod regress;
+pub mod skeleton;
+pub mod template;
+
+pub use error::AriError;
+pub use instantiate::{Options, Prior};
+pub use skeleton::{Joint, PartialSkeleton, Skeleton};

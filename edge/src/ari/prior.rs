@@ -1,0 +1,378 @@
+//! Prior learning (paper, Methods "Skeleton-conditioned prior learning" and Supplementary
+//! Methods) and the versioned prior asset.
+//!
+//! Per organ `k`: the template is built on the reference subject
+//! ([`Template::ellipsoid_of`]), the joint subset is chosen there
+//! ([`JointSubset::nearest`]), every subject with the organ and a complete skeleton is
+//! decomposed ([`decompose`]) and featurised ([`JointSubset::features`]), samples outside
+//! the IQR bounds (multiplier [`IQR_MULTIPLIER`]) of the alignment RMSE or of the volume
+//! ratio are dropped (only with at least [`IQR_MIN_SAMPLES`] samples), and then
+//!
+//! * `f_pos`, `f_scale`: linear regressors ([`LinearModel::fit`]);
+//! * `σ²_pos = Var_axis(Δc − Δĉ)`, `σ²_scale = Var_axis(ℓ − ℓ̂)` (sample variances, `n − 1`);
+//! * `Σ_Δc = Cov(Δc)` (`n − 1`; zero for one sample);
+//! * `R̄_k`: the chordal L2 mean of the `R_ik`, `Σ R_i / n` projected onto SO(3) by SVD.
+
+use nalgebra::{Matrix3, Point3, Rotation3, Vector3};
+use same_schemas::vocab::{LocationKey, OrganKey};
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+
+use super::cohort::Subject;
+use super::decompose::{Decomposition, TemplateStats, decompose};
+use super::error::AriError;
+use super::features::{FEATURE_DIM, Features, JOINTS_PER_ORGAN, JointSubset};
+use super::regress::{LinearModel, LinearModelRows, Method};
+use super::skeleton::{Joint, Skeleton};
+use super::template::{LANDMARKS, Template};
+
+/// The asset format name and version this code reads and writes.
+pub const FORMAT: &str = "same.ari_prior";
+pub const FORMAT_VERSION: u32 = 1;
+/// The IQR multiplier of the outlier filter.
+pub const IQR_MULTIPLIER: f64 = 1.5;
+/// The outlier filter runs only with at least this many samples.
+pub const IQR_MIN_SAMPLES: usize = 4;
+/// Citation carried by every asset fitted on the ICRP phantoms.
+pub const ICRP_CITATION: &str = "ICRP, 2009. Adult Reference Computational Phantoms. ICRP Publication 110. Ann. ICRP 39 (2).";
+
+/// How to train.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrainConfig {
+    /// The subject whose ACS fixes the templates.
+    pub reference: String,
+    /// The organs to train, in output order.
+    pub organs: Vec<OrganKey>,
+    pub method: Method,
+    /// Recorded in the asset (the seed of the virtual population, if any).
+    pub seed: Option<u64>,
+    /// Recorded in the asset.
+    pub sources: Vec<String>,
+}
+
+/// The feature definition, saved for train-test consistency.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FeatureConfig {
+    pub joints_per_organ: usize,
+    pub dim: usize,
+    pub relative_offsets: bool,
+    pub pairwise_distances: bool,
+    pub angle_cosine: bool,
+}
+
+impl FeatureConfig {
+    /// The only configuration implemented: [`features`](super::features)' 10-d `φ`.
+    pub fn current() -> Self {
+        FeatureConfig {
+            joints_per_organ: JOINTS_PER_ORGAN,
+            dim: FEATURE_DIM,
+            relative_offsets: true,
+            pairwise_distances: true,
+            angle_cosine: true,
+        }
+    }
+}
+
+/// The reference subject's ACS in its cohort frame.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ReferenceAcs {
+    pub subject: String,
+    /// Metres.
+    pub origin: [f64; 3],
+    /// Rows `e_x, e_y, e_z` (the paper's `R_ACS`).
+    pub rows: [[f64; 3]; 3],
+}
+
+/// A landmark as a template point (reference ACS, metres).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TemplateLandmark {
+    pub location: LocationKey,
+    pub point: [f64; 3],
+}
+
+/// Everything the prior stores for one organ.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct OrganPrior {
+    pub organ: OrganKey,
+    pub joints: JointSubset,
+    /// `V_temp^local`, reference ACS, metres.
+    pub template_vertices: Vec<[f64; 3]>,
+    pub template_triangles: Vec<[u32; 3]>,
+    /// `c(V_temp^local)`, metres.
+    pub template_centroid: [f64; 3],
+    /// `Std_axis(V_temp^local)`, metres.
+    pub template_std: [f64; 3],
+    pub position: LinearModelRows,
+    pub scale: LinearModelRows,
+    /// m².
+    pub sigma2_pos: [f64; 3],
+    pub sigma2_scale: [f64; 3],
+    /// `Σ_Δc`, m², row-major.
+    pub sigma_dc: [[f64; 3]; 3],
+    /// `R̄_k`, row-major (column convention `R v`: template axes to the subject's ACS).
+    pub mean_rotation: [[f64; 3]; 3],
+    pub landmarks: Vec<TemplateLandmark>,
+    /// Real subjects behind the samples that were kept.
+    pub real_subjects: u32,
+    /// Virtual subjects behind the samples that were kept.
+    pub virtual_subjects: u32,
+    /// Samples the IQR filter removed.
+    pub rejected: u32,
+}
+
+/// The prior asset: versioned, self-describing, everything inference needs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PriorAsset {
+    pub format: String,
+    pub format_version: u32,
+    pub citation: Vec<String>,
+    pub sources: Vec<String>,
+    /// The joint whitelist, in joint-id order.
+    pub whitelist: Vec<Joint>,
+    pub features: FeatureConfig,
+    pub method: Method,
+    pub seed: Option<u64>,
+    pub reference: ReferenceAcs,
+    pub organs: Vec<OrganPrior>,
+}
+
+impl PriorAsset {
+    /// Canonical bytes (pretty JSON, trailing newline): the same asset gives the same bytes.
+    pub fn to_bytes(&self) -> Result<Vec<u8>, AriError> {
+        let mut b = serde_json::to_vec_pretty(self).map_err(|e| AriError::Asset(e.to_string()))?;
+        b.push(b'\n');
+        Ok(b)
+    }
+
+    /// Parses an asset and checks its format, version and feature definition.
+    pub fn from_bytes(bytes: &[u8]) -> Result<Self, AriError> {
+        let a: PriorAsset = serde_json::from_slice(bytes).map_err(|e| AriError::Asset(e.to_string()))?;
+        if a.format != FORMAT || a.format_version != FORMAT_VERSION {
+            return Err(AriError::Asset(format!(
+                "format {} v{}, expected {FORMAT} v{FORMAT_VERSION}",
+                a.format, a.format_version
+            )));
+        }
+        if a.whitelist != Joint::ALL || a.features != FeatureConfig::current() {
+            return Err(AriError::Asset("the asset's joint whitelist or feature definition differs from this build's".into()));
+        }
+        Ok(a)
+    }
+}
+
+/// Hex sha256 of bytes (for the manifest).
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    hex::encode(Sha256::digest(bytes))
+}
+
+fn rows(m: &Matrix3<f64>) -> [[f64; 3]; 3] {
+    std::array::from_fn(|i| std::array::from_fn(|j| m[(i, j)]))
+}
+
+/// The IQR keep-mask of `values` (quartiles by linear interpolation).
+pub fn iqr_keep(values: &[f64], multiplier: f64) -> Vec<bool> {
+    let mut sorted = values.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    let q = |p: f64| {
+        let h = p * (sorted.len() - 1) as f64;
+        let (lo, hi) = (h.floor() as usize, h.ceil() as usize);
+        sorted[lo] + (h - lo as f64) * (sorted[hi] - sorted[lo])
+    };
+    let (q1, q3) = (q(0.25), q(0.75));
+    let (lo, hi) = (q1 - multiplier * (q3 - q1), q3 + multiplier * (q3 - q1));
+    values.iter().map(|v| (lo..=hi).contains(v)).collect()
+}
+
+/// The chordal L2 mean of rotations: `Σ R_i / n` projected onto SO(3).
+pub fn chordal_mean(rotations: &[Rotation3<f64>]) -> Rotation3<f64> {
+    let m = rotations.iter().fold(Matrix3::zeros(), |acc, r| acc + r.matrix()) / rotations.len().max(1) as f64;
+    let svd = m.svd(true, true);
+    match (svd.u, svd.v_t) {
+        (Some(u), Some(v_t)) => {
+            let d = (u * v_t).determinant().signum();
+            Rotation3::from_matrix_unchecked(u * Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, d)) * v_t)
+        }
+        _ => Rotation3::identity(),
+    }
+}
+
+fn sample_variance(v: &[Vector3<f64>]) -> Vector3<f64> {
+    if v.len() < 2 {
+        return Vector3::zeros();
+    }
+    let mean = v.iter().sum::<Vector3<f64>>() / v.len() as f64;
+    v.iter().fold(Vector3::zeros(), |acc, x| acc + (x - mean).component_mul(&(x - mean))) / (v.len() - 1) as f64
+}
+
+fn covariance(v: &[Vector3<f64>]) -> Matrix3<f64> {
+    if v.len() < 2 {
+        return Matrix3::zeros();
+    }
+    let mean = v.iter().sum::<Vector3<f64>>() / v.len() as f64;
+    v.iter().fold(Matrix3::zeros(), |acc, x| acc + (x - mean) * (x - mean).transpose()) / (v.len() - 1) as f64
+}
+
+struct Sample<'s> {
+    subject: &'s Subject,
+    x: Features,
+    d: Decomposition,
+}
+
+fn train_organ(
+    organ: OrganKey,
+    reference: &Subject,
+    reference_skeleton: &Skeleton,
+    subjects: &[(&Subject, Skeleton)],
+    method: Method,
+) -> Result<OrganPrior, AriError> {
+    let fail = |message: String| AriError::Training {
+        organ: organ.as_str().to_owned(),
+        message,
+    };
+    let in_context = |e: AriError| match e {
+        AriError::Training { message, .. } => fail(message),
+        other => other,
+    };
+    let reference_surface = reference
+        .organs
+        .get(&organ)
+        .ok_or_else(|| fail(format!("the reference `{}` lacks it", reference.id)))?;
+    let acs = reference_skeleton.acs();
+    let local: Vec<Point3<f64>> = reference_surface.vertices().iter().map(|p| acs.to_local(p)).collect();
+    let template = Template::ellipsoid_of(&local);
+    let stats = TemplateStats::of(&template.vertices);
+    let joints = JointSubset::nearest(reference_skeleton, &stats.centroid);
+    let mut samples = Vec::new();
+    for (subject, skeleton) in subjects {
+        let Some(surface) = subject.organs.get(&organ) else {
+            continue;
+        };
+        let instance: Vec<Point3<f64>> = surface.vertices().iter().map(|p| skeleton.acs().to_local(p)).collect();
+        let d = decompose(&template.vertices, &stats, &instance).map_err(in_context)?;
+        samples.push(Sample {
+            subject,
+            x: joints.features(skeleton),
+            d,
+        });
+    }
+    if samples.is_empty() {
+        return Err(fail("no subject has it".into()));
+    }
+    let total = samples.len();
+    if samples.len() >= IQR_MIN_SAMPLES {
+        let rmse = iqr_keep(&samples.iter().map(|s| s.d.rmse).collect::<Vec<_>>(), IQR_MULTIPLIER);
+        let volume = iqr_keep(&samples.iter().map(|s| s.d.volume_ratio()).collect::<Vec<_>>(), IQR_MULTIPLIER);
+        let mut keep = rmse.iter().zip(&volume).map(|(a, b)| *a && *b);
+        samples.retain(|_| keep.next().unwrap_or(false));
+    }
+    let x: Vec<Features> = samples.iter().map(|s| s.x).collect();
+    let dc: Vec<Vector3<f64>> = samples.iter().map(|s| s.d.delta_c).collect();
+    let ls: Vec<Vector3<f64>> = samples.iter().map(|s| s.d.log_scale).collect();
+    let position = LinearModel::fit(&x, &dc, method).map_err(in_context)?;
+    let scale = LinearModel::fit(&x, &ls, method).map_err(in_context)?;
+    let residual = |m: &LinearModel, y: &[Vector3<f64>]| -> Vec<Vector3<f64>> {
+        x.iter().zip(y).map(|(xi, yi)| yi - m.predict(xi)).collect()
+    };
+    let mean_rotation = chordal_mean(&samples.iter().map(|s| s.d.rotation).collect::<Vec<_>>());
+    // A virtual subject counts toward the real subject it was made from.
+    let mut real: Vec<&str> = samples.iter().map(|s| s.subject.real_id()).collect();
+    real.sort_unstable();
+    real.dedup();
+    let virtual_subjects = samples.iter().filter(|s| s.subject.is_synthetic()).count();
+    let landmarks = LANDMARKS
+        .iter()
+        .filter(|r| r.organ == organ.as_str())
+        .filter_map(|r| {
+            Some(TemplateLandmark {
+                location: LocationKey::new(r.location)?,
+                point: template.landmark(r).into(),
+            })
+        })
+        .collect();
+    Ok(OrganPrior {
+        organ,
+        joints,
+        template_vertices: template.vertices.iter().map(|p| [p.x, p.y, p.z]).collect(),
+        template_triangles: template.triangles,
+        template_centroid: stats.centroid.into(),
+        template_std: stats.std.into(),
+        position: (&position).into(),
+        scale: (&scale).into(),
+        sigma2_pos: sample_variance(&residual(&position, &dc)).into(),
+        sigma2_scale: sample_variance(&residual(&scale, &ls)).into(),
+        sigma_dc: rows(&covariance(&dc)),
+        mean_rotation: rows(mean_rotation.matrix()),
+        landmarks,
+        real_subjects: real.len() as u32,
+        virtual_subjects: virtual_subjects as u32,
+        rejected: (total - samples.len()) as u32,
+    })
+}
+
+/// Trains the prior on `subjects` (real and virtual; those without a complete skeleton are
+/// skipped). Organs that no usable subject has fail with [`AriError::Training`].
+pub fn train(subjects: &[Subject], config: &TrainConfig) -> Result<PriorAsset, AriError> {
+    let usable: Vec<(&Subject, Skeleton)> = subjects
+        .iter()
+        .filter_map(|s| s.skeleton.complete().ok().map(|k| (s, k)))
+        .collect();
+    let (reference, reference_skeleton) = usable
+        .iter()
+        .find(|(s, _)| s.id == config.reference)
+        .ok_or_else(|| AriError::Training {
+            organ: String::new(),
+            message: format!("reference `{}` is not a subject with a complete skeleton", config.reference),
+        })?;
+    let organs = config
+        .organs
+        .iter()
+        .map(|&k| train_organ(k, reference, reference_skeleton, &usable, config.method))
+        .collect::<Result<Vec<_>, _>>()?;
+    let acs = reference_skeleton.acs();
+    Ok(PriorAsset {
+        format: FORMAT.into(),
+        format_version: FORMAT_VERSION,
+        citation: vec![ICRP_CITATION.into()],
+        sources: config.sources.clone(),
+        whitelist: Joint::ALL.to_vec(),
+        features: FeatureConfig::current(),
+        method: config.method,
+        seed: config.seed,
+        reference: ReferenceAcs {
+            subject: reference.id.clone(),
+            origin: acs.origin.into(),
+            rows: rows(&acs.axes.matrix().transpose()),
+        },
+        organs,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn iqr_drops_the_far_outlier_only() {
+        let keep = iqr_keep(&[1.0, 1.1, 0.9, 1.05, 0.95, 9.0], IQR_MULTIPLIER);
+        assert_eq!(keep, [true, true, true, true, true, false]);
+    }
+
+    #[test]
+    fn chordal_mean_of_symmetric_rotations_is_their_centre() {
+        let axis = Vector3::z_axis();
+        let base = Rotation3::from_euler_angles(0.2, 0.1, -0.3);
+        let rs = [0.3, -0.3].map(|a| base * Rotation3::from_axis_angle(&axis, a));
+        let m = chordal_mean(&rs);
+        assert!((m.matrix() - base.matrix()).norm() < 1e-12);
+        assert!((m.matrix().determinant() - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn variances_and_covariance() {
+        let v = [Vector3::new(1.0, 0.0, 2.0), Vector3::new(3.0, 0.0, -2.0)];
+        assert_eq!(sample_variance(&v), Vector3::new(2.0, 0.0, 8.0));
+        let c = covariance(&v);
+        assert_eq!(c[(0, 2)], -4.0);
+        assert_eq!(covariance(&v[..1]), Matrix3::zeros());
+    }
+}

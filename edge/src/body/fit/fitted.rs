@@ -1,0 +1,114 @@
+//! The fitted body and the `BodyState` parts it produces.
+
+use nalgebra::{Point3, Vector3};
+use same_schemas::{FitQuality, Frame, MacroParameters, Mesh, Rig, Transform};
+
+use super::FitError;
+use crate::body::{Acs, BodyModel, Pose, PosedBody, ShapedBody, acs};
+use crate::mesh_io::vertex_normals;
+
+/// The body model fitted to an observation: shape, pose and how well it fits.
+#[derive(Debug, Clone)]
+pub struct FittedBody<'m> {
+    macros: MacroParameters,
+    shaped: ShapedBody<'m>,
+    pose: Pose,
+    quality: FitQuality,
+    /// The rest rig's ACS, in the model frame.
+    rest_acs: Acs,
+}
+
+impl<'m> FittedBody<'m> {
+    pub(super) fn new(
+        model: &'m BodyModel,
+        macros: MacroParameters,
+        pose: Pose,
+        quality: FitQuality,
+    ) -> Result<Self, FitError> {
+        let shaped = model.shape(&macros)?;
+        let head = |name: &str| {
+            model
+                .joint_index(name)
+                .map(|j| shaped.rest_joints()[j].head)
+                .ok_or_else(|| crate::body::BodyError::Acs(format!("no joint `{name}`")))
+        };
+        let rest_acs = Acs::from_joints(
+            &head(acs::HIP_LEFT)?,
+            &head(acs::HIP_RIGHT)?,
+            &head(acs::SHOULDER_LEFT)?,
+            &head(acs::SHOULDER_RIGHT)?,
+        )?;
+        Ok(FittedBody {
+            macros,
+            shaped,
+            pose,
+            quality,
+            rest_acs,
+        })
+    }
+
+    /// The fitted macro parameters.
+    pub fn macros(&self) -> MacroParameters {
+        self.macros
+    }
+
+    /// The fitted pose: placement model → `world` and local joint rotations.
+    pub fn pose(&self) -> &Pose {
+        &self.pose
+    }
+
+    /// Residual distances, iterations and convergence.
+    pub fn quality(&self) -> FitQuality {
+        self.quality
+    }
+
+    /// The shaped body at rest, model frame.
+    pub fn shaped(&self) -> &ShapedBody<'m> {
+        &self.shaped
+    }
+
+    /// The posed body in `world`.
+    pub fn posed(&self) -> Result<PosedBody<'_>, FitError> {
+        Ok(self.shaped.pose(&self.pose)?)
+    }
+
+    /// Posed joint heads in `world`, metres, in the model's joint order.
+    pub fn joint_heads(&self) -> Result<Vec<Point3<f64>>, FitError> {
+        Ok(self
+            .shaped
+            .forward_kinematics(&self.pose)?
+            .iter()
+            .map(|g| Point3::from(*g.translation()))
+            .collect())
+    }
+
+    /// The rest rig `G_rest` in `body` (the rest rig's own ACS coordinates).
+    pub fn rest_rig(&self) -> Rig {
+        self.shaped
+            .rest_rig(Frame::Body, &self.rest_acs.local_transform())
+    }
+
+    /// The posed rig in `world`.
+    pub fn posed_rig(&self) -> Result<Rig, FitError> {
+        Ok(self.posed()?.rig())
+    }
+
+    /// The posed skin in `world`, with outward unit normals.
+    pub fn skin(&self) -> Result<Mesh, FitError> {
+        let posed = self.posed()?;
+        let triangles = self.shaped.model().skin_triangles();
+        let normals = vertex_normals(posed.skin(), triangles);
+        let f32x3 = |v: &Vector3<f64>| [v.x as f32, v.y as f32, v.z as f32];
+        Ok(Mesh {
+            frame: Frame::World,
+            vertices: posed.skin().iter().map(|p| f32x3(&p.coords)).collect(),
+            triangles: triangles.to_vec(),
+            normals: Some(normals.iter().map(f32x3).collect()),
+        })
+    }
+
+    /// The ACS of the posed rig: `body` in `world`.
+    pub fn acs(&self) -> Result<Transform, FitError> {
+        Ok(Acs::from_rig(&self.posed_rig()?)?.to_transform())
+    }
+}

@@ -1,0 +1,410 @@
+//! Fitting the body model to an observation: 3D keypoints, a skin surface, or both.
+//!
+//! The energy is the paper's skin-registration objective (Methods, "Canonical representation
+//! construction", and Supplementary Methods, "Skin registration"):
+//! `E = λ_surf (E_s2m + E_m2s) + λ_j3d Σ_m w_m ρ(‖J_m − p_m‖) + λ_θ E_pose + λ_β ‖β − ½‖²`,
+//! over the free macro parameters `β` (default gender, weight, height), the placement in
+//! `world` and the local rotations of a few trunk and limb joints ([`FitOptions::joints`]).
+//! `ρ` is the Huber loss; `J_m` the model point of keypoint `m` ([`landmarks`]); `w_m` its
+//! confidence. The surface terms and the parameter vector are documented in `objective` and
+//! `params`.
+//!
+//! As in the paper, the fit runs in two stages: keypoints alone first (after a weighted
+//! Kabsch alignment of the default body's landmarks), then keypoints and skin together. Each
+//! stage alternates correspondence and robust-weight updates with a few Levenberg–Marquardt
+//! iterations (forward-difference Jacobian, Marquardt damping, macros boxed to `[0, 1]`).
+//! Everything is deterministic: the same inputs give bit-identical outputs.
+//!
+//! Without keypoints ([`fit_skin`]) the initial rotation is [`FitOptions::initial_rotation`]
+//! (the identity: a subject whose `world` axes are the `body` axes, as in the HuBMAP frame),
+//! and the initial translation aligns the bounding-box centres.
+
+mod error;
+mod fitted;
+pub mod landmarks;
+mod lm;
+mod objective;
+mod params;
+
+use nalgebra::{Matrix3, Point3, Rotation3, UnitQuaternion, Vector3};
+use same_schemas::{FitQuality, Keypoint3d, MacroParameters};
+
+pub use error::FitError;
+pub use fitted::FittedBody;
+pub use landmarks::{Landmarks, ModelPoint, default_macros};
+pub use params::Macro;
+
+use crate::body::BodyModel;
+use crate::mesh_io::TriMesh;
+use objective::{KeypointTerm, Objective, ObservedSkin};
+use params::Layout;
+
+/// The joints whose local rotation the fit frees by default: the mid spine, the neck, the
+/// shoulders, elbows, hips and knees.
+pub const DEFAULT_JOINTS: &[&str] = &[
+    "spine03",
+    "neck01",
+    "upperarm01.L",
+    "upperarm01.R",
+    "lowerarm01.L",
+    "lowerarm01.R",
+    "upperleg01.L",
+    "upperleg01.R",
+    "lowerleg01.L",
+    "lowerleg01.R",
+];
+
+/// Settings of the fit. Distances in metres, angles in radians; weights are dimensionless
+/// multipliers of squared metres (keypoints, surface) or of squared parameters (priors).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FitOptions {
+    /// Macro parameters the fit changes.
+    pub free_macros: Vec<Macro>,
+    /// Starting values of the free macros, and the values of the others (age included).
+    pub initial_macros: MacroParameters,
+    /// Joints whose local rotation is free (model bone names).
+    pub joints: Vec<String>,
+    /// Placement rotation model → `world` to start from when there are no keypoints.
+    pub initial_rotation: UnitQuaternion<f64>,
+    /// Keypoints below this confidence are ignored.
+    pub min_confidence: f64,
+    /// Usable keypoints required when keypoints are the only data (or are given at all).
+    pub min_keypoints: usize,
+    /// `λ_j3d`, per keypoint.
+    pub keypoint_weight: f64,
+    /// `λ_surf`, multiplying each of the two mean surface terms.
+    pub surface_weight: f64,
+    /// `λ_β`, per free macro parameter.
+    pub shape_prior: f64,
+    /// `λ_θ`, per free joint-rotation component.
+    pub pose_prior: f64,
+    /// Huber threshold of the keypoint distances.
+    pub keypoint_huber_m: f64,
+    /// Huber threshold of the surface distances.
+    pub surface_huber_m: f64,
+    /// Closest-point pairs farther apart than this are dropped.
+    pub max_correspondence_m: f64,
+    /// Every `model_stride`-th model skin vertex enters `E_m2s`.
+    pub model_stride: usize,
+    /// About this many observed skin vertices (an even stride) enter `E_s2m`.
+    pub skin_samples: usize,
+    /// Reweighting rounds and LM iterations per round of the keypoint stage.
+    pub keypoint_rounds: u32,
+    pub keypoint_iterations: u32,
+    /// Correspondence rounds and LM iterations per round of the surface stage.
+    pub surface_rounds: u32,
+    pub surface_iterations: u32,
+}
+
+impl Default for FitOptions {
+    fn default() -> Self {
+        FitOptions {
+            free_macros: vec![Macro::Gender, Macro::Weight, Macro::Height],
+            initial_macros: default_macros(),
+            joints: DEFAULT_JOINTS.iter().map(|s| (*s).to_owned()).collect(),
+            initial_rotation: UnitQuaternion::identity(),
+            min_confidence: 0.3,
+            min_keypoints: 6,
+            keypoint_weight: 1.0,
+            surface_weight: 1000.0,
+            shape_prior: 1e-5,
+            pose_prior: 1e-5,
+            keypoint_huber_m: 0.03,
+            surface_huber_m: 0.01,
+            max_correspondence_m: 0.1,
+            model_stride: 10,
+            skin_samples: 1500,
+            keypoint_rounds: 2,
+            keypoint_iterations: 15,
+            surface_rounds: 6,
+            surface_iterations: 5,
+        }
+    }
+}
+
+/// Fits to 3D keypoints alone.
+pub fn fit_keypoints<'m>(
+    model: &'m BodyModel,
+    keypoints: &[Keypoint3d],
+    options: &FitOptions,
+) -> Result<FittedBody<'m>, FitError> {
+    fit(model, keypoints, None, options)
+}
+
+/// Fits to a skin surface alone (see the module documentation for the initialisation).
+pub fn fit_skin<'m>(
+    model: &'m BodyModel,
+    skin: &TriMesh,
+    options: &FitOptions,
+) -> Result<FittedBody<'m>, FitError> {
+    fit(model, &[], Some(skin), options)
+}
+
+/// Fits to keypoints and, when given, a skin surface, both in `world`.
+pub fn fit<'m>(
+    model: &'m BodyModel,
+    keypoints: &[Keypoint3d],
+    skin: Option<&TriMesh>,
+    options: &FitOptions,
+) -> Result<FittedBody<'m>, FitError> {
+    check_options(options)?;
+    let landmarks = Landmarks::new(model)?;
+    let terms = keypoint_terms(&landmarks, keypoints, options)?;
+    if (skin.is_none() || !keypoints.is_empty()) && terms.len() < options.min_keypoints {
+        return Err(FitError::TooFewKeypoints {
+            usable: terms.len(),
+            needed: options.min_keypoints,
+        });
+    }
+    let observed = skin.map(|s| observed_skin(s, options)).transpose()?;
+    let joints = options
+        .joints
+        .iter()
+        .map(|name| {
+            model
+                .joint_index(name)
+                .ok_or_else(|| FitError::Options(format!("no joint `{name}`")))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+
+    let rest = model.shape(&options.initial_macros)?;
+    let (base_rotation, translation) = if terms.is_empty() {
+        let Some(s) = skin else {
+            return Err(FitError::TooFewKeypoints {
+                usable: 0,
+                needed: options.min_keypoints,
+            });
+        };
+        let centre = |pts: &mut dyn Iterator<Item = Point3<f64>>| {
+            let (lo, hi) = pts.fold(
+                (
+                    Point3::from([f64::INFINITY; 3]),
+                    Point3::from([f64::NEG_INFINITY; 3]),
+                ),
+                |(lo, hi), p| (lo.inf(&p), hi.sup(&p)),
+            );
+            nalgebra::center(&lo, &hi)
+        };
+        let model_centre = centre(&mut rest.skin().iter().copied());
+        let skin_centre = centre(&mut s.vertices().iter().copied());
+        let r0 = options.initial_rotation;
+        (r0, skin_centre.coords - r0 * model_centre.coords)
+    } else {
+        let heads: Vec<Point3<f64>> = rest.rest_joints().iter().map(|j| j.head).collect();
+        let model_points: Vec<Point3<f64>> = terms
+            .iter()
+            .map(|t| match t.point {
+                ModelPoint::Joint(j) => heads[j],
+                ModelPoint::Midpoint(a, b) => nalgebra::center(&heads[a], &heads[b]),
+                ModelPoint::Vertex(v) => rest.skin()[v as usize],
+            })
+            .collect();
+        kabsch(&model_points, &terms)?
+    };
+    let layout = Layout {
+        macros: options.free_macros.clone(),
+        joints,
+        joint_count: model.joint_count(),
+        fixed: options.initial_macros,
+        base_rotation,
+    };
+    let mut x = layout.initial(&options.initial_macros, &translation);
+    let steps = layout.steps();
+    let bounds = layout.bounds();
+    let mut iterations = 0u32;
+    let mut converged = false;
+
+    if !terms.is_empty() {
+        let mut stage = Objective::new(model, layout.clone(), options.clone(), terms.clone(), None);
+        for _ in 0..options.keypoint_rounds {
+            stage.update_correspondences(&x)?;
+            let report = lm::minimise(
+                &mut stage,
+                &mut x,
+                &steps,
+                &bounds,
+                options.keypoint_iterations,
+            )?;
+            iterations += report.iterations;
+            converged = report.converged;
+        }
+    }
+    let mut stage = Objective::new(model, layout, options.clone(), terms, observed);
+    if stage.has_skin() {
+        for _ in 0..options.surface_rounds {
+            stage.update_correspondences(&x)?;
+            let report = lm::minimise(
+                &mut stage,
+                &mut x,
+                &steps,
+                &bounds,
+                options.surface_iterations,
+            )?;
+            iterations += report.iterations;
+            converged = report.converged;
+        }
+    }
+    let (keypoint_rmse_m, skin_rmse_m) = stage.update_correspondences(&x)?;
+    let quality = FitQuality {
+        keypoint_rmse_m,
+        skin_rmse_m,
+        iterations,
+        converged,
+    };
+    let layout = stage.layout();
+    FittedBody::new(model, layout.macros(&x), layout.pose(&x), quality)
+}
+
+fn check_options(o: &FitOptions) -> Result<(), FitError> {
+    let positive = [
+        ("keypoint_weight", o.keypoint_weight),
+        ("surface_weight", o.surface_weight),
+        ("keypoint_huber_m", o.keypoint_huber_m),
+        ("surface_huber_m", o.surface_huber_m),
+        ("max_correspondence_m", o.max_correspondence_m),
+    ];
+    for (name, v) in positive {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(FitError::Options(format!(
+                "{name} = {v} must be finite and > 0"
+            )));
+        }
+    }
+    for (name, v) in [("shape_prior", o.shape_prior), ("pose_prior", o.pose_prior)] {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(FitError::Options(format!(
+                "{name} = {v} must be finite and >= 0"
+            )));
+        }
+    }
+    if !(0.0..=1.0).contains(&o.min_confidence) {
+        return Err(FitError::Options(format!(
+            "min_confidence = {} must lie in [0, 1]",
+            o.min_confidence
+        )));
+    }
+    if o.min_keypoints < 3 {
+        return Err(FitError::Options("min_keypoints must be at least 3".into()));
+    }
+    if o.model_stride == 0 || o.skin_samples == 0 {
+        return Err(FitError::Options(
+            "model_stride and skin_samples must be > 0".into(),
+        ));
+    }
+    Ok(())
+}
+
+/// Checks the keypoints and keeps those with a model point and enough confidence.
+fn keypoint_terms(
+    landmarks: &Landmarks,
+    keypoints: &[Keypoint3d],
+    options: &FitOptions,
+) -> Result<Vec<KeypointTerm>, FitError> {
+    let mut terms = Vec::new();
+    for k in keypoints {
+        if !k.position.iter().all(|c| c.is_finite()) {
+            return Err(FitError::NonFiniteKeypoint {
+                name: k.name,
+                field: "position",
+            });
+        }
+        if !k.confidence.is_finite() {
+            return Err(FitError::NonFiniteKeypoint {
+                name: k.name,
+                field: "confidence",
+            });
+        }
+        if !(0.0..=1.0).contains(&k.confidence) {
+            return Err(FitError::BadConfidence {
+                name: k.name,
+                confidence: k.confidence,
+            });
+        }
+        if k.confidence < options.min_confidence || k.confidence == 0.0 {
+            continue;
+        }
+        if let Some(point) = landmarks.get(k.name) {
+            terms.push(KeypointTerm {
+                point,
+                observed: Point3::from(k.position),
+                weight: options.keypoint_weight * k.confidence,
+            });
+        }
+    }
+    Ok(terms)
+}
+
+fn observed_skin<'s>(
+    skin: &'s TriMesh,
+    options: &FitOptions,
+) -> Result<ObservedSkin<'s>, FitError> {
+    skin.check_skin_scale(
+        std::path::Path::new("observed skin"),
+        crate::mesh_io::Units::M,
+    )?;
+    let n = skin.vertices().len();
+    if n < 3 {
+        return Err(FitError::SkinTooSmall {
+            vertices: n,
+            needed: 3,
+        });
+    }
+    let stride = n.div_ceil(options.skin_samples).max(1);
+    let parry = skin
+        .to_parry()
+        .map_err(|e| FitError::Options(format!("the observed skin cannot be queried: {e}")))?;
+    Ok(ObservedSkin {
+        mesh: skin,
+        parry,
+        samples: (0..n as u32).step_by(stride).collect(),
+    })
+}
+
+/// The rigid motion `(R, t)` minimising `Σ w ‖R a + t − b‖²` (weighted Kabsch).
+fn kabsch(
+    model: &[Point3<f64>],
+    terms: &[KeypointTerm],
+) -> Result<(UnitQuaternion<f64>, Vector3<f64>), FitError> {
+    let total: f64 = terms.iter().map(|t| t.weight).sum();
+    if total <= 0.0 {
+        return Err(FitError::DegenerateKeypoints("all weights are zero".into()));
+    }
+    let ca = model
+        .iter()
+        .zip(terms)
+        .map(|(a, t)| a.coords * t.weight)
+        .sum::<Vector3<f64>>()
+        / total;
+    let cb = terms
+        .iter()
+        .map(|t| t.observed.coords * t.weight)
+        .sum::<Vector3<f64>>()
+        / total;
+    let mut h = Matrix3::zeros();
+    for (a, t) in model.iter().zip(terms) {
+        h += (a.coords - ca) * (t.observed.coords - cb).transpose() * t.weight;
+    }
+    let svd = h.svd(true, true);
+    let (Some(u), Some(v_t)) = (svd.u, svd.v_t) else {
+        return Err(FitError::DegenerateKeypoints(
+            "no SVD of the covariance".into(),
+        ));
+    };
+    let mut s = svd.singular_values.as_slice().to_vec();
+    s.sort_by(|a, b| b.total_cmp(a));
+    if !(s[1] > 1e-6 * s[0] && s[0] > 0.0) {
+        return Err(FitError::DegenerateKeypoints(
+            "the keypoints are collinear or coincident".into(),
+        ));
+    }
+    let mut d = Matrix3::identity();
+    if (v_t.transpose() * u.transpose()).determinant() < 0.0 {
+        d[(2, 2)] = -1.0;
+    }
+    let r = v_t.transpose() * d * u.transpose();
+    let rotation = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r));
+    Ok((rotation, cb - rotation * ca))
+}
+
+#[cfg(test)]
+mod tests;
