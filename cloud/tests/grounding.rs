@@ -14,8 +14,8 @@ use same_cloud::index::{
 };
 use same_schemas::Validate;
 
-/// Every `STRIDE`-th unit of the database: about 1,400 units, embedded in seconds.
-const STRIDE: usize = 12;
+/// Every `STRIDE`-th unit of the database: about 400 units, embedded in a few seconds.
+const STRIDE: usize = 40;
 
 fn model_dir() -> Option<PathBuf> {
     let root = std::env::var_os("SAME_MODELS_DIR")
@@ -48,7 +48,7 @@ fn dense_grounding_on_the_real_model() {
     // The approximate index against exact search, with the slice's own symptoms as queries.
     let queries_text: Vec<&str> = units
         .iter()
-        .step_by(7)
+        .step_by(3)
         .map(|u| u.symptom.as_str())
         .collect();
     let queries = embedder.embed(&queries_text).expect("queries");
@@ -65,7 +65,7 @@ fn dense_grounding_on_the_real_model() {
         ivf.list_count(),
         IvfParams::for_rows(units.len())
     );
-    assert!(recall >= 0.8, "recall@10 = {recall}");
+    assert!(recall >= 0.85, "recall@10 = {recall}");
 
     let grounder = Grounder::dense(units, embedder, &location).expect("grounder");
     let plain = [

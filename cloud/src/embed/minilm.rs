@@ -217,14 +217,22 @@ impl MiniLm {
         Ok(enc.get_ids().len())
     }
 
-    /// Unit-norm embeddings of `texts`, one row each, in order, computed [`BATCH_SIZE`]
-    /// texts at a time.
+    /// Unit-norm embeddings of `texts`, one row each, in order. Texts are batched
+    /// [`BATCH_SIZE`] at a time in order of length (ties in input order), which cuts the
+    /// padding a batch carries; the batches depend on the inputs only, so the same texts
+    /// always give the same bits.
     pub fn embed(&self, texts: &[&str]) -> Result<Embeddings, EmbedError> {
-        let mut out = Embeddings::empty(self.dim)?;
-        for batch in texts.chunks(BATCH_SIZE) {
-            out.extend(&self.embed_batch(batch)?)?;
+        let mut order: Vec<usize> = (0..texts.len()).collect();
+        order.sort_by_key(|&i| texts[i].len());
+        let mut rows = vec![0.0f32; texts.len() * self.dim];
+        for batch in order.chunks(BATCH_SIZE) {
+            let batch_texts: Vec<&str> = batch.iter().map(|&i| texts[i]).collect();
+            let vectors = self.embed_batch(&batch_texts)?;
+            for (&i, v) in batch.iter().zip(vectors.rows()) {
+                rows[i * self.dim..(i + 1) * self.dim].copy_from_slice(v);
+            }
         }
-        Ok(out)
+        Ok(Embeddings::from_normalized(self.dim, rows)?)
     }
 
     /// One forward pass over `texts`, padded to the longest of them.

@@ -15,6 +15,9 @@ use sha2::{Digest, Sha256};
 use crate::db::Unit;
 use crate::embed::{BATCH_SIZE, EmbedError, Embeddings, MiniLm, VectorsError};
 
+/// Units embedded per progress step.
+const CHUNK: usize = 16 * BATCH_SIZE;
+
 const MAGIC: &[u8; 8] = b"SAMEEMB1";
 /// Bumped whenever [`unit_text`] changes, so old caches are not reused.
 const TEXT_VERSION: &str = "unit-text-v1";
@@ -157,7 +160,8 @@ impl EmbeddingCache {
     }
 }
 
-/// Embeds the units in file order, [`BATCH_SIZE`] at a time, so the matrix is the same bits
+/// Embeds the units in file order, [`CHUNK`] at a time (each chunk batched by length by
+/// [`MiniLm::embed`]), so the matrix is the same bits
 /// on every run.
 fn embed_all(embedder: &MiniLm, units: &[Unit]) -> Result<Embeddings, IndexError> {
     let bar = ProgressBar::new(units.len() as u64).with_message("embedding semantic units");
@@ -168,7 +172,7 @@ fn embed_all(embedder: &MiniLm, units: &[Unit]) -> Result<Embeddings, IndexError
     }
     let texts: Vec<String> = units.iter().map(unit_text).collect();
     let mut out = Embeddings::empty(embedder.dim())?;
-    for batch in texts.chunks(BATCH_SIZE) {
+    for batch in texts.chunks(CHUNK) {
         let refs: Vec<&str> = batch.iter().map(String::as_str).collect();
         out.extend(&embedder.embed(&refs)?)?;
         bar.inc(batch.len() as u64);
