@@ -184,11 +184,16 @@ fn ribs_in_the_way_lower_s_skel_and_steer_the_ranking() {
     assert!(free.candidates.iter().all(|c| c.s_skel == 1.0));
     // The rib-free optimum passes within delta_skel of a rib ...
     let delta = Ati::default().config().delta_skel_m();
-    let skeleton = SkeletonIndex::new(&ribs(&acs)).expect("bones").expect("a skeleton");
+    let skeleton = SkeletonIndex::new(&ribs(&acs))
+        .expect("bones")
+        .expect("a skeleton");
     let p_tar = Point3::from(vec_from_wire(&free.p_tar));
     let q_free = Point3::from(vec_from_wire(&free.candidates[0].contact));
     let d_free = skeleton.clearance_m(&q_free, &p_tar, delta);
-    assert!(d_free < delta, "the straight path grazes a rib ({d_free} m)");
+    assert!(
+        d_free < delta,
+        "the straight path grazes a rib ({d_free} m)"
+    );
     // ... so with the skeleton another contact wins, scoring above the penalised optimum.
     let best = &blocked.candidates[0];
     assert_ne!(best.contact, free.candidates[0].contact);

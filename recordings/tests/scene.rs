@@ -15,7 +15,13 @@ const T0: u64 = 1_700_000_000_123_456_789;
 
 #[test]
 fn scene_holds_skin_organs_bones_and_probe_targets() {
-    let anatomy = anatomy(envelope("s1", 5, T0));
+    let mut anatomy = anatomy(envelope("s1", 5, T0));
+    // A second organ without a mesh: it is drawn as a centroid marker.
+    let mut gallbladder = anatomy.organs[0].clone();
+    gallbladder.organ = OrganKey::new("gallbladder").unwrap();
+    gallbladder.mesh = None;
+    gallbladder.landmarks.truncate(1);
+    anatomy.organs.push(gallbladder);
     let probe = probe_init(envelope("s1", 6, T0));
     let skin = tetra([0.0, 0.0, 0.8], 0.5);
     let scene = anatomy_scene(
@@ -31,8 +37,8 @@ fn scene_holds_skin_organs_bones_and_probe_targets() {
             "skin",
             "organ/liver",
             "organ/gallbladder",
-            "bone/sternum",
-            "probe_init/liver/whole"
+            "bone/rib_cage",
+            "probe_init/liver/porta_hepatis"
         ]
     );
     for e in &scene.entities {
@@ -59,14 +65,14 @@ fn scene_holds_skin_organs_bones_and_probe_targets() {
     // The best probe arrow ends at the contact, pointing down into the patient.
     let a = &target.arrows[0];
     let length = a.shaft_length + a.head_length;
-    assert!((a.pose.position.z - (1.05 + length)).abs() < 1e-9);
+    assert!((a.pose.position.z - (1.13 + length)).abs() < 1e-9);
 
     let tf = body_frame(&anatomy);
     assert_eq!(
         (tf.parent_frame_id.as_str(), tf.child_frame_id.as_str()),
         ("world", "body")
     );
-    assert_eq!(tf.translation.z, 0.9);
+    assert_eq!(tf.translation.z, 1.0);
 }
 
 #[test]

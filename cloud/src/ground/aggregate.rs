@@ -61,13 +61,14 @@ pub fn aggregate(retrieved: &[Retrieved<'_>], temperature: f64) -> Vec<OrganVote
         return Vec::new();
     };
     let t = temperature.max(f64::MIN_POSITIVE);
-    let mut organs: BTreeMap<OrganKey, Tally<BTreeMap<LocationKey, Tally<()>>>> =
-        BTreeMap::new();
+    let mut organs: BTreeMap<OrganKey, Tally<BTreeMap<LocationKey, Tally<()>>>> = BTreeMap::new();
     let mut total = 0.0;
     for (rank, r) in retrieved.iter().enumerate() {
         let w = ((f64::from(r.score) - best) / t).exp();
         total += w;
-        let organ = organs.entry(r.unit.organ).or_insert_with(|| Tally::new(rank));
+        let organ = organs
+            .entry(r.unit.organ)
+            .or_insert_with(|| Tally::new(rank));
         organ.weight += w;
         let locations = &r.unit.locations;
         let each = w / locations.len().max(1) as f64;
@@ -83,26 +84,35 @@ pub fn aggregate(retrieved: &[Retrieved<'_>], temperature: f64) -> Vec<OrganVote
     }
     let mut out: Vec<(usize, OrganVote)> = organs
         .into_iter()
-        .map(|(organ, Tally { first, weight, parts })| {
-            let mut locs: Vec<(usize, LocationKey, f64)> = parts
-                .into_iter()
-                .map(|(l, t)| (t.first, l, t.weight / weight))
-                .collect();
-            locs.sort_by(|a, b| b.2.total_cmp(&a.2).then(a.0.cmp(&b.0)));
-            let mut locations: Vec<(LocationKey, f64)> =
-                locs.into_iter().map(|(_, l, s)| (l, s)).collect();
-            if locations.is_empty() {
-                locations.push((LocationKey::WHOLE, 1.0));
-            }
-            (
-                first,
-                OrganVote {
-                    organ,
-                    share: weight / total,
-                    locations,
+        .map(
+            |(
+                organ,
+                Tally {
+                    first,
+                    weight,
+                    parts,
                 },
-            )
-        })
+            )| {
+                let mut locs: Vec<(usize, LocationKey, f64)> = parts
+                    .into_iter()
+                    .map(|(l, t)| (t.first, l, t.weight / weight))
+                    .collect();
+                locs.sort_by(|a, b| b.2.total_cmp(&a.2).then(a.0.cmp(&b.0)));
+                let mut locations: Vec<(LocationKey, f64)> =
+                    locs.into_iter().map(|(_, l, s)| (l, s)).collect();
+                if locations.is_empty() {
+                    locations.push((LocationKey::WHOLE, 1.0));
+                }
+                (
+                    first,
+                    OrganVote {
+                        organ,
+                        share: weight / total,
+                        locations,
+                    },
+                )
+            },
+        )
         .collect();
     out.sort_by(|a, b| b.1.share.total_cmp(&a.1.share).then(a.0.cmp(&b.0)));
     out.into_iter().map(|(_, v)| v).collect()

@@ -119,7 +119,10 @@ mod tests {
         };
         let mut w = Vec::new();
         weights(&Point3::origin(), &[j(1.0), j(2.0)], &mut w);
-        let (a, b) = (1.0 / (1.0 + WEIGHT_EPSILON_M2), 1.0 / (4.0 + WEIGHT_EPSILON_M2));
+        let (a, b) = (
+            1.0 / (1.0 + WEIGHT_EPSILON_M2),
+            1.0 / (4.0 + WEIGHT_EPSILON_M2),
+        );
         assert!((w[0] - a / (a + b)).abs() < 1e-15);
         assert!((w[0] + w[1] - 1.0).abs() < 1e-15);
         assert!(unpose(&[Point3::origin()], &[]).is_err());

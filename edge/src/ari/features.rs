@@ -36,7 +36,9 @@ impl TryFrom<[Joint; 3]> for JointSubset {
     type Error = AriError;
     fn try_from(j: [Joint; 3]) -> Result<Self, AriError> {
         if j[0] == j[1] || j[0] == j[2] || j[1] == j[2] {
-            return Err(AriError::Asset(format!("joint subset {j:?} repeats a joint")));
+            return Err(AriError::Asset(format!(
+                "joint subset {j:?} repeats a joint"
+            )));
         }
         Ok(JointSubset(j))
     }
@@ -80,18 +82,7 @@ pub fn phi(j1: &Point3<f64>, j2: &Point3<f64>, j3: &Point3<f64>) -> Features {
     } else {
         0.0
     };
-    Features::from_column_slice(&[
-        u.x,
-        u.y,
-        u.z,
-        v.x,
-        v.y,
-        v.z,
-        nu,
-        nv,
-        (j3 - j2).norm(),
-        cos,
-    ])
+    Features::from_column_slice(&[u.x, u.y, u.z, v.x, v.y, v.z, nu, nv, (j3 - j2).norm(), cos])
 }
 
 #[cfg(test)]

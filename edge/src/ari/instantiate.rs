@@ -43,7 +43,9 @@ struct OrganModel {
 
 impl std::fmt::Debug for OrganModel {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("OrganModel").field("organ", &self.organ).finish_non_exhaustive()
+        f.debug_struct("OrganModel")
+            .field("organ", &self.organ)
+            .finish_non_exhaustive()
     }
 }
 
@@ -65,7 +67,9 @@ fn check_rotation(organ: &str, r: &[[f64; 3]; 3]) -> Result<Rotation3<f64>, AriE
     let m = Matrix3::from_fn(|i, j| r[i][j]);
     let err = (m * m.transpose() - Matrix3::identity()).norm();
     if !(err < 1e-6 && (m.determinant() - 1.0).abs() < 1e-6) {
-        return Err(AriError::Asset(format!("{organ}: mean rotation is not a rotation")));
+        return Err(AriError::Asset(format!(
+            "{organ}: mean rotation is not a rotation"
+        )));
     }
     Ok(Rotation3::from_matrix_unchecked(m))
 }
@@ -90,7 +94,12 @@ impl Prior {
                 return Err(AriError::Asset(format!("{name} appears twice")));
             }
             let n = o.template_vertices.len();
-            if n == 0 || o.template_triangles.iter().flatten().any(|&i| i as usize >= n) {
+            if n == 0
+                || o.template_triangles
+                    .iter()
+                    .flatten()
+                    .any(|&i| i as usize >= n)
+            {
                 return Err(AriError::Asset(format!("{name}: invalid template")));
             }
             if o.real_subjects == 0 {
@@ -125,7 +134,11 @@ impl Prior {
                     .iter()
                     .map(|l| (l.location.clone(), Point3::from(l.point)))
                     .collect(),
-                vertices: o.template_vertices.iter().map(|p| Point3::from(*p)).collect(),
+                vertices: o
+                    .template_vertices
+                    .iter()
+                    .map(|p| Point3::from(*p))
+                    .collect(),
                 triangles: o.template_triangles.clone(),
                 real_subjects: o.real_subjects,
             });
@@ -151,23 +164,41 @@ impl Prior {
     }
 
     /// One organ for the skeleton (in `world`).
-    pub fn instantiate_organ(&self, skeleton: &Skeleton, organ: OrganKey, options: Options) -> Result<OrganState, AriError> {
+    pub fn instantiate_organ(
+        &self,
+        skeleton: &Skeleton,
+        organ: OrganKey,
+        options: Options,
+    ) -> Result<OrganState, AriError> {
         Ok(self.model(organ)?.instantiate(skeleton, options))
     }
 
     /// Every organ of the prior for the skeleton (in `world`).
     pub fn instantiate(&self, skeleton: &Skeleton, options: Options) -> Vec<OrganState> {
-        self.organs.iter().map(|m| m.instantiate(skeleton, options)).collect()
+        self.organs
+            .iter()
+            .map(|m| m.instantiate(skeleton, options))
+            .collect()
     }
 
     /// Every organ for a body-model rest rig in `world`; returns the ACS (`body` in `world`)
     /// with the organs.
-    pub fn instantiate_rig(&self, rig: &Rig, options: Options) -> Result<(Transform, Vec<OrganState>), AriError> {
+    pub fn instantiate_rig(
+        &self,
+        rig: &Rig,
+        options: Options,
+    ) -> Result<(Transform, Vec<OrganState>), AriError> {
         if rig.frame != Frame::World {
-            return Err(AriError::DegenerateRig(format!("the rig is in `{:?}`, not `world`", rig.frame)));
+            return Err(AriError::DegenerateRig(format!(
+                "the rig is in `{:?}`, not `world`",
+                rig.frame
+            )));
         }
         let skeleton = Skeleton::from_rig(rig)?;
-        Ok((skeleton.acs().to_transform(), self.instantiate(&skeleton, options)))
+        Ok((
+            skeleton.acs().to_transform(),
+            self.instantiate(&skeleton, options),
+        ))
     }
 }
 
@@ -179,7 +210,8 @@ impl OrganModel {
         let s = log_scale.map(f64::exp);
         let acs: &Acs = skeleton.acs();
         let world = |v: &Point3<f64>| -> Point3<f64> {
-            let local = self.centroid + self.rotation * (v - self.centroid).component_mul(&s) + delta_c;
+            let local =
+                self.centroid + self.rotation * (v - self.centroid).component_mul(&s) + delta_c;
             acs.to_parent(&local)
         };
         let centroid = acs.to_parent(&(self.centroid + delta_c));
@@ -220,4 +252,3 @@ impl OrganModel {
         }
     }
 }
-

@@ -34,7 +34,8 @@ pub const IQR_MULTIPLIER: f64 = 1.5;
 /// The outlier filter runs only with at least this many samples.
 pub const IQR_MIN_SAMPLES: usize = 4;
 /// Citation carried by every asset fitted on the ICRP phantoms.
-pub const ICRP_CITATION: &str = "ICRP, 2009. Adult Reference Computational Phantoms. ICRP Publication 110. Ann. ICRP 39 (2).";
+pub const ICRP_CITATION: &str =
+    "ICRP, 2009. Adult Reference Computational Phantoms. ICRP Publication 110. Ann. ICRP 39 (2).";
 
 /// How to train.
 #[derive(Debug, Clone, PartialEq)]
@@ -146,7 +147,8 @@ impl PriorAsset {
 
     /// Parses an asset and checks its format, version and feature definition.
     pub fn from_bytes(bytes: &[u8]) -> Result<Self, AriError> {
-        let a: PriorAsset = serde_json::from_slice(bytes).map_err(|e| AriError::Asset(e.to_string()))?;
+        let a: PriorAsset =
+            serde_json::from_slice(bytes).map_err(|e| AriError::Asset(e.to_string()))?;
         if a.format != FORMAT || a.format_version != FORMAT_VERSION {
             return Err(AriError::Asset(format!(
                 "format {} v{}, expected {FORMAT} v{FORMAT_VERSION}",
@@ -154,7 +156,10 @@ impl PriorAsset {
             )));
         }
         if a.whitelist != Joint::ALL || a.features != FeatureConfig::current() {
-            return Err(AriError::Asset("the asset's joint whitelist or feature definition differs from this build's".into()));
+            return Err(AriError::Asset(
+                "the asset's joint whitelist or feature definition differs from this build's"
+                    .into(),
+            ));
         }
         Ok(a)
     }
@@ -185,12 +190,17 @@ pub fn iqr_keep(values: &[f64], multiplier: f64) -> Vec<bool> {
 
 /// The chordal L2 mean of rotations: `Σ R_i / n` projected onto SO(3).
 pub fn chordal_mean(rotations: &[Rotation3<f64>]) -> Rotation3<f64> {
-    let m = rotations.iter().fold(Matrix3::zeros(), |acc, r| acc + r.matrix()) / rotations.len().max(1) as f64;
+    let m = rotations
+        .iter()
+        .fold(Matrix3::zeros(), |acc, r| acc + r.matrix())
+        / rotations.len().max(1) as f64;
     let svd = m.svd(true, true);
     match (svd.u, svd.v_t) {
         (Some(u), Some(v_t)) => {
             let d = (u * v_t).determinant().signum();
-            Rotation3::from_matrix_unchecked(u * Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, d)) * v_t)
+            Rotation3::from_matrix_unchecked(
+                u * Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, d)) * v_t,
+            )
         }
         _ => Rotation3::identity(),
     }
@@ -201,7 +211,9 @@ fn sample_variance(v: &[Vector3<f64>]) -> Vector3<f64> {
         return Vector3::zeros();
     }
     let mean = v.iter().sum::<Vector3<f64>>() / v.len() as f64;
-    v.iter().fold(Vector3::zeros(), |acc, x| acc + (x - mean).component_mul(&(x - mean))) / (v.len() - 1) as f64
+    v.iter().fold(Vector3::zeros(), |acc, x| {
+        acc + (x - mean).component_mul(&(x - mean))
+    }) / (v.len() - 1) as f64
 }
 
 fn covariance(v: &[Vector3<f64>]) -> Matrix3<f64> {
@@ -209,7 +221,9 @@ fn covariance(v: &[Vector3<f64>]) -> Matrix3<f64> {
         return Matrix3::zeros();
     }
     let mean = v.iter().sum::<Vector3<f64>>() / v.len() as f64;
-    v.iter().fold(Matrix3::zeros(), |acc, x| acc + (x - mean) * (x - mean).transpose()) / (v.len() - 1) as f64
+    v.iter().fold(Matrix3::zeros(), |acc, x| {
+        acc + (x - mean) * (x - mean).transpose()
+    }) / (v.len() - 1) as f64
 }
 
 struct Sample<'s> {
@@ -238,7 +252,11 @@ fn train_organ(
         .get(&organ)
         .ok_or_else(|| fail(format!("the reference `{}` lacks it", reference.id)))?;
     let acs = reference_skeleton.acs();
-    let local: Vec<Point3<f64>> = reference_surface.vertices().iter().map(|p| acs.to_local(p)).collect();
+    let local: Vec<Point3<f64>> = reference_surface
+        .vertices()
+        .iter()
+        .map(|p| acs.to_local(p))
+        .collect();
     let template = Template::ellipsoid_of(&local);
     let stats = TemplateStats::of(&template.vertices);
     let joints = JointSubset::nearest(reference_skeleton, &stats.centroid);
@@ -247,7 +265,11 @@ fn train_organ(
         let Some(surface) = subject.organs.get(&organ) else {
             continue;
         };
-        let instance: Vec<Point3<f64>> = surface.vertices().iter().map(|p| skeleton.acs().to_local(p)).collect();
+        let instance: Vec<Point3<f64>> = surface
+            .vertices()
+            .iter()
+            .map(|p| skeleton.acs().to_local(p))
+            .collect();
         let d = decompose(&template.vertices, &stats, &instance).map_err(in_context)?;
         samples.push(Sample {
             subject,
@@ -260,8 +282,17 @@ fn train_organ(
     }
     let total = samples.len();
     if samples.len() >= IQR_MIN_SAMPLES {
-        let rmse = iqr_keep(&samples.iter().map(|s| s.d.rmse).collect::<Vec<_>>(), IQR_MULTIPLIER);
-        let volume = iqr_keep(&samples.iter().map(|s| s.d.volume_ratio()).collect::<Vec<_>>(), IQR_MULTIPLIER);
+        let rmse = iqr_keep(
+            &samples.iter().map(|s| s.d.rmse).collect::<Vec<_>>(),
+            IQR_MULTIPLIER,
+        );
+        let volume = iqr_keep(
+            &samples
+                .iter()
+                .map(|s| s.d.volume_ratio())
+                .collect::<Vec<_>>(),
+            IQR_MULTIPLIER,
+        );
         let mut keep = rmse.iter().zip(&volume).map(|(a, b)| *a && *b);
         samples.retain(|_| keep.next().unwrap_or(false));
     }
@@ -321,7 +352,10 @@ pub fn train(subjects: &[Subject], config: &TrainConfig) -> Result<PriorAsset, A
         .find(|(s, _)| s.id == config.reference)
         .ok_or_else(|| AriError::Training {
             organ: String::new(),
-            message: format!("reference `{}` is not a subject with a complete skeleton", config.reference),
+            message: format!(
+                "reference `{}` is not a subject with a complete skeleton",
+                config.reference
+            ),
         })?;
     let organs = config
         .organs

@@ -19,7 +19,9 @@ use super::features::{FEATURE_DIM, Features};
 pub enum Method {
     Ols,
     /// Ridge with penalty `lambda` (> 0) on `‖W‖_F²`, in the squared units of `x·y`.
-    Ridge { lambda: f64 },
+    Ridge {
+        lambda: f64,
+    },
 }
 
 /// A fitted `f(x) = W x + b` from the 10-d feature to a 3-vector.

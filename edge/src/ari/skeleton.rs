@@ -164,7 +164,10 @@ impl Skeleton {
         let mut s = PartialSkeleton::default();
         s.set(Joint::LeftHip, head(HIP_LEFT, Joint::LeftHip)?);
         s.set(Joint::RightHip, head(HIP_RIGHT, Joint::RightHip)?);
-        s.set(Joint::LeftShoulder, head(SHOULDER_LEFT, Joint::LeftShoulder)?);
+        s.set(
+            Joint::LeftShoulder,
+            head(SHOULDER_LEFT, Joint::LeftShoulder)?,
+        );
         s.set(
             Joint::RightShoulder,
             head(SHOULDER_RIGHT, Joint::RightShoulder)?,

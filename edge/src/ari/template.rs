@@ -32,7 +32,12 @@ pub struct LandmarkRule {
     pub depth: f64,
 }
 
-const fn rule(organ: &'static str, location: &'static str, direction: [f64; 3], depth: f64) -> LandmarkRule {
+const fn rule(
+    organ: &'static str,
+    location: &'static str,
+    direction: [f64; 3],
+    depth: f64,
+) -> LandmarkRule {
     LandmarkRule {
         organ,
         location,
@@ -80,10 +85,26 @@ pub fn icosphere(level: usize) -> (Vec<Vector3<f64>>, Vec<[u32; 3]>) {
     .map(|c| Vector3::from(*c).normalize())
     .collect();
     let mut f: Vec<[u32; 3]> = vec![
-        [0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11],
-        [1, 5, 9], [5, 11, 4], [11, 10, 2], [10, 7, 6], [7, 1, 8],
-        [3, 9, 4], [3, 4, 2], [3, 2, 6], [3, 6, 8], [3, 8, 9],
-        [4, 9, 5], [2, 4, 11], [6, 2, 10], [8, 6, 7], [9, 8, 1],
+        [0, 11, 5],
+        [0, 5, 1],
+        [0, 1, 7],
+        [0, 7, 10],
+        [0, 10, 11],
+        [1, 5, 9],
+        [5, 11, 4],
+        [11, 10, 2],
+        [10, 7, 6],
+        [7, 1, 8],
+        [3, 9, 4],
+        [3, 4, 2],
+        [3, 2, 6],
+        [3, 6, 8],
+        [3, 8, 9],
+        [4, 9, 5],
+        [2, 4, 11],
+        [6, 2, 10],
+        [8, 6, 7],
+        [9, 8, 1],
     ];
     for _ in 0..level {
         let mut mid: BTreeMap<(u32, u32), u32> = BTreeMap::new();
@@ -95,7 +116,11 @@ pub fn icosphere(level: usize) -> (Vec<Vector3<f64>>, Vec<[u32; 3]>) {
         };
         let mut next = Vec::with_capacity(f.len() * 4);
         for [a, b, c] in f {
-            let (ab, bc, ca) = (split(a, b, &mut v), split(b, c, &mut v), split(c, a, &mut v));
+            let (ab, bc, ca) = (
+                split(a, b, &mut v),
+                split(b, c, &mut v),
+                split(c, a, &mut v),
+            );
             next.extend([[a, ab, ca], [b, bc, ab], [c, ca, bc], [ab, bc, ca]]);
         }
         f = next;
@@ -127,11 +152,16 @@ impl Template {
         };
         let (e0, e1) = (signed(0), signed(1));
         let axes = [e0, e1, e0.cross(&e1)];
-        let radii: [f64; 3] = std::array::from_fn(|i| 3f64.sqrt() * eig.eigenvalues[order[i]].max(0.0).sqrt());
+        let radii: [f64; 3] =
+            std::array::from_fn(|i| 3f64.sqrt() * eig.eigenvalues[order[i]].max(0.0).sqrt());
         let (unit, triangles) = icosphere(ICOSPHERE_LEVEL);
         let vertices = unit
             .iter()
-            .map(|u| c + axes[0] * (radii[0] * u.x) + axes[1] * (radii[1] * u.y) + axes[2] * (radii[2] * u.z))
+            .map(|u| {
+                c + axes[0] * (radii[0] * u.x)
+                    + axes[1] * (radii[1] * u.y)
+                    + axes[2] * (radii[2] * u.z)
+            })
             .collect();
         Template {
             vertices,
@@ -172,15 +202,26 @@ mod tests {
         for i in -5..=5 {
             for j in -5..=5 {
                 for k in -5..=5 {
-                    pts.push(Point3::new(0.03 * i as f64, 0.01 * j as f64, 0.02 * k as f64));
+                    pts.push(Point3::new(
+                        0.03 * i as f64,
+                        0.01 * j as f64,
+                        0.02 * k as f64,
+                    ));
                 }
             }
         }
         let t = Template::ellipsoid_of(&pts);
         let (want, got) = (axis_std(&pts), axis_std(&t.vertices));
-        assert!(((got - want).component_div(&want)).abs().max() < 0.08, "{got} vs {want}");
+        assert!(
+            ((got - want).component_div(&want)).abs().max() < 0.08,
+            "{got} vs {want}"
+        );
         let top = t.landmark(&LANDMARKS[0]);
-        let highest = t.vertices.iter().map(|p| p.y).fold(f64::NEG_INFINITY, f64::max);
+        let highest = t
+            .vertices
+            .iter()
+            .map(|p| p.y)
+            .fold(f64::NEG_INFINITY, f64::max);
         assert_eq!(top.y, highest);
         assert!(top.y > 0.9 * 3f64.sqrt() * want.y);
     }
@@ -189,7 +230,10 @@ mod tests {
     fn every_landmark_is_a_location_of_its_organ() {
         for r in LANDMARKS {
             let organ = OrganKey::new(r.organ).unwrap();
-            assert!(organ.has_location(&LocationKey::new(r.location).unwrap()), "{r:?}");
+            assert!(
+                organ.has_location(&LocationKey::new(r.location).unwrap()),
+                "{r:?}"
+            );
         }
     }
 }

@@ -71,7 +71,8 @@ pub fn cap_directions(
             let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
             let (sin_p, cos_p) = (fi * GOLDEN_ANGLE_RAD).sin_cos();
             Unit::new_normalize(
-                axis.into_inner() * cos_t + (u.into_inner() * cos_p + v.into_inner() * sin_p) * sin_t,
+                axis.into_inner() * cos_t
+                    + (u.into_inner() * cos_p + v.into_inner() * sin_p) * sin_t,
             )
         }))
         .collect()

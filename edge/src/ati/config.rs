@@ -58,7 +58,12 @@ impl AtiConfig {
 
     /// The radius `rho` of the candidate neighbourhood around each seed, metres, `(0, 0.5]`.
     pub fn with_candidate_radius_m(mut self, rho: f64) -> Result<Self, AtiError> {
-        check("candidate_radius_m", rho, rho > 0.0 && rho <= 0.5, "must be in (0, 0.5] m")?;
+        check(
+            "candidate_radius_m",
+            rho,
+            rho > 0.0 && rho <= 0.5,
+            "must be in (0, 0.5] m",
+        )?;
         self.candidate_radius_m = rho;
         Ok(self)
     }
@@ -73,14 +78,24 @@ impl AtiConfig {
 
     /// Rays per cap besides the seed ray, `1..=4096`.
     pub fn with_cap_samples(mut self, n: usize) -> Result<Self, AtiError> {
-        check("cap_samples", n as f64, (1..=4096).contains(&n), "must be in 1..=4096")?;
+        check(
+            "cap_samples",
+            n as f64,
+            (1..=4096).contains(&n),
+            "must be in 1..=4096",
+        )?;
         self.cap_samples = n;
         Ok(self)
     }
 
     /// The clearance `delta_skel` at which `s_skel` saturates, metres, `(0, 0.2]`.
     pub fn with_delta_skel_m(mut self, delta: f64) -> Result<Self, AtiError> {
-        check("delta_skel_m", delta, delta > 0.0 && delta <= 0.2, "must be in (0, 0.2] m")?;
+        check(
+            "delta_skel_m",
+            delta,
+            delta > 0.0 && delta <= 0.2,
+            "must be in (0, 0.2] m",
+        )?;
         self.delta_skel_m = delta;
         Ok(self)
     }
@@ -96,7 +111,12 @@ impl AtiConfig {
     /// The flange-to-tip distance along the probe axis, metres, `[0, 2]`, reported in
     /// `ProbeInitialization::tcp_offset_m`.
     pub fn with_tcp_offset_m(mut self, offset: f64) -> Result<Self, AtiError> {
-        check("tcp_offset_m", offset, (0.0..=2.0).contains(&offset), "must be in [0, 2] m")?;
+        check(
+            "tcp_offset_m",
+            offset,
+            (0.0..=2.0).contains(&offset),
+            "must be in [0, 2] m",
+        )?;
         self.tcp_offset_m = Some(offset);
         Ok(self)
     }

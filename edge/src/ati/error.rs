@@ -30,7 +30,10 @@ pub enum AtiError {
     InvertedSkin { volume_m3: f64 },
     /// A bone mesh breaks a rule of the `Mesh` schema.
     #[error("bone `{bone}` mesh: {error}")]
-    BoneSchema { bone: String, error: ValidationError },
+    BoneSchema {
+        bone: String,
+        error: ValidationError,
+    },
     /// The ACS transform is not `body` in `world`, or not a valid rigid transform.
     #[error("acs: {0}")]
     Acs(ValidationError),

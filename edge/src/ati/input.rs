@@ -181,7 +181,13 @@ impl AtiInput {
             .iter()
             .map(OrganView::from_state)
             .collect::<Result<_, _>>()?;
-        Ok(AtiInput::new(acs, skin, skeleton, organs, anatomy.synthetic))
+        Ok(AtiInput::new(
+            acs,
+            skin,
+            skeleton,
+            organs,
+            anatomy.synthetic,
+        ))
     }
 
     /// Adds the robot extrinsic, stating that `world` is `camera`: every candidate then also

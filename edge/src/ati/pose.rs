@@ -1,7 +1,9 @@
 //! The probe pose at a contact: the TCP at `q`, probe axis (+z) along `r(q)` within the tilt
 //! limit of `−n(q)`, marker (+x) set by the view plane.
 
-use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, Unit, UnitQuaternion, Vector3};
+use nalgebra::{
+    Isometry3, Matrix3, Point3, Rotation3, Translation3, Unit, UnitQuaternion, Vector3,
+};
 
 /// The smallest component of a marker preference across the probe axis for it to be used
 /// (sine of about 6°); below it the next preference is taken.
@@ -29,7 +31,10 @@ pub fn probe_axis(
     if tilt <= max_tilt_rad {
         return *ray;
     }
-    match Unit::try_new(ray.into_inner() - inward.into_inner() * inward.dot(ray), 1e-12) {
+    match Unit::try_new(
+        ray.into_inner() - inward.into_inner() * inward.dot(ray),
+        1e-12,
+    ) {
         Some(w) => Unit::new_normalize(
             inward.into_inner() * max_tilt_rad.cos() + w.into_inner() * max_tilt_rad.sin(),
         ),

@@ -189,7 +189,11 @@ fn barycentric(a: &Point3<f64>, b: &Point3<f64>, c: &Point3<f64>, p: &Point3<f64
     let v = ((d11 * d20 - d01 * d21) / denom).clamp(0.0, 1.0);
     let w = ((d00 * d21 - d01 * d20) / denom).clamp(0.0, 1.0);
     let sum = v + w;
-    let (v, w) = if sum > 1.0 { (v / sum, w / sum) } else { (v, w) };
+    let (v, w) = if sum > 1.0 {
+        (v / sum, w / sum)
+    } else {
+        (v, w)
+    };
     [1.0 - v - w, v, w]
 }
 

@@ -75,327 +75,39 @@ fn agent() -> AgentId {
     AgentId::new("agent-1").expect("agent id")
 }
 
-/// A tetrahedron with `scale` metres edges around `at`, in `world`.
+/// A closed tetrahedron in `world` centred at `at`, edge about `scale` metres.
 pub fn tetra(at: [f32; 3], scale: f32) -> Mesh {
-    let v = |x: f32, y: f32, z: f32| [at[0] + x * scale, at[1] + y * scale, at[2] + z * scale];
-    Mesh {
-        frame: Frame::World,
-        vertices: vec![
-            v(0.0, 0.0, 0.0),
-            v(1.0, 0.0, 0.0),
-            v(0.0, 1.0, 0.0),
-            v(0.0, 0.0, 1.0),
-        ],
-        triangles: vec![[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]],
-        normals: None,
-    }
+    examples::tetrahedron(Frame::World, at.map(f64::from), scale)
 }
 
-fn acs() -> Transform {
-    Transform {
-        parent: Frame::World,
-        child: Frame::Body,
-        translation: [0.0, 0.0, 0.9],
-        rotation: Quaternion::IDENTITY,
-    }
-}
-
-fn diag(x: f64) -> Mat3 {
-    [[x, 0.0, 0.0], [0.0, x, 0.0], [0.0, 0.0, x]]
-}
-
-pub fn complaint(e: Envelope) -> Complaint {
-    Complaint {
-        schema_version: SCHEMA_VERSION,
-        envelope: e,
-        complaint_id: ComplaintId::new("c1").expect("complaint id"),
-        text: "pain in the upper right abdomen".into(),
-        language: "en".into(),
-        sender: Sender {
-            role: SenderRole::Triage,
-            id: agent(),
-        },
-    }
-}
-
-pub fn target(e: Envelope) -> GroundedTarget {
-    GroundedTarget {
-        schema_version: SCHEMA_VERSION,
-        envelope: e,
-        complaint_id: ComplaintId::new("c1").expect("complaint id"),
-        complaint_message: MessageId::new("m0").expect("id"),
-        primary: TargetSpec {
-            organ: organ("liver"),
-            locations: vec![RankedLocation {
-                location: location("whole"),
-                score: 0.9,
-            }],
-            task: TaskType::Localization,
-            confidence: 0.8,
-        },
-        secondary: Vec::new(),
-        evidence: Vec::new(),
-        method: GroundingMethod::Retrieval,
-        low_confidence: false,
-    }
-}
-
-pub fn camera(e: Envelope) -> CameraFrame {
-    CameraFrame {
-        schema_version: SCHEMA_VERSION,
-        envelope: e,
-        capture_time_ns: 1_000,
-        rgb: ImageData::Raw {
-            encoding: PixelEncoding::Rgb8,
-            width: 2,
-            height: 2,
-            data: Bytes(vec![7; 12]),
-        },
-        depth: ImageData::Raw {
-            encoding: PixelEncoding::Depth16Mm,
-            width: 2,
-            height: 2,
-            data: Bytes(vec![1; 8]),
-        },
-        intrinsics: Intrinsics {
-            width: 2,
-            height: 2,
-            fx: 1.0,
-            fy: 1.0,
-            cx: 1.0,
-            cy: 1.0,
-        },
-        camera_to_robot_base: None,
-        synthetic: true,
-    }
-}
-
-pub fn observation(e: Envelope) -> BodyObservation {
-    BodyObservation {
-        schema_version: SCHEMA_VERSION,
-        envelope: e,
-        frame: Frame::Camera,
-        source: ObservationSource::Synthetic,
-        camera_message: None,
-        image_size: None,
-        keypoints_2d: Vec::new(),
-        keypoints_3d: vec![Keypoint3d {
-            name: KeypointName::Nose,
-            position: [0.0, 0.0, 1.0],
-            confidence: 0.9,
-            depth: DepthStatus::Measured,
-        }],
-        skin: None,
-        synthetic: true,
-    }
-}
-
-fn rig(frame: Frame) -> Rig {
-    Rig {
-        frame,
-        joints: vec![RigJoint {
-            name: "root".into(),
-            parent: None,
-            head: [0.0, 0.0, 0.0],
-            tail: [0.0, 0.1, 0.0],
-            orientation: Quaternion::IDENTITY,
-        }],
-    }
-}
-
-pub fn body(e: Envelope) -> BodyState {
-    BodyState {
-        schema_version: SCHEMA_VERSION,
-        envelope: e,
-        observation_message: None,
-        macros: MacroParameters {
-            gender: 0.5,
-            age: 0.5,
-            muscle: 0.5,
-            weight: 0.5,
-            height: 0.5,
-            proportions: 0.5,
-        },
-        rest_rig: rig(Frame::Body),
-        posed_rig: rig(Frame::World),
-        skin: tetra([0.0, 0.0, 0.8], 0.5),
-        acs: acs(),
-        fit: FitQuality {
-            keypoint_rmse_m: Some(0.01),
-            skin_rmse_m: None,
-            iterations: 10,
-            converged: true,
-        },
-        synthetic: true,
-    }
-}
-
-pub fn anatomy(e: Envelope) -> AnatomyState {
-    let organ_state = |key: &str, at: [f32; 3], mesh: bool| OrganState {
-        organ: organ(key),
-        mesh: mesh.then(|| tetra(at, 0.05)),
-        centroid: at.map(f64::from),
-        log_scale: [0.0; 3],
-        rotation: diag(1.0),
-        sigma_dc: diag(1e-4),
-        sigma2_pos: [1e-5; 3],
-        sigma2_scale: [1e-3; 3],
-        landmarks: Vec::new(),
-        prior_real_subjects: 5,
-        single_subject_prior: false,
-    };
-    AnatomyState {
-        schema_version: SCHEMA_VERSION,
-        envelope: e,
-        acs: acs(),
-        organs: vec![
-            organ_state("liver", [-0.08, 0.05, 0.95], true),
-            organ_state("gallbladder", [-0.05, 0.02, 0.97], false),
-        ],
-        bones: vec![BoneState {
-            bone: "sternum".into(),
-            mesh: tetra([0.0, 0.1, 1.0], 0.03),
-        }],
-        synthetic: true,
-    }
-}
-
-/// The probe axis (+z) pointing down world -z: a half turn about x.
-pub const PROBE_DOWN: Quaternion = Quaternion {
-    x: 1.0,
-    y: 0.0,
-    z: 0.0,
-    w: 0.0,
-};
-
-pub fn probe_init(e: Envelope) -> ProbeInitialization {
-    let candidate = |rank: u32, x: f64, s_align: f64| Candidate {
-        rank,
-        contact: [x, 0.05, 1.05],
-        normal: [0.0, 0.0, 1.0],
-        ray: [0.0, 0.0, -1.0],
-        pose: Pose {
-            position: [x, 0.05, 1.05],
-            orientation: PROBE_DOWN,
-        },
-        pose_robot_base: None,
-        tilt_rad: 0.0,
-        s_align,
-        s_skel: 1.0,
-        score: s_align,
-        access: AccessRoute::Anterior,
-        view: ViewPlane::Sagittal,
-    };
-    ProbeInitialization {
-        schema_version: SCHEMA_VERSION,
-        envelope: e,
-        organ: organ("liver"),
-        task: TaskType::Localization,
-        targets: vec![TargetInit {
-            location: location("whole"),
-            requested: None,
-            p_tar: [-0.08, 0.05, 0.95],
-            candidates: vec![candidate(1, -0.08, 1.0), candidate(2, -0.06, 0.9)],
-            search_region: Some(SearchRegion {
-                center: [-0.08, 0.05, 1.05],
-                normal: [0.0, 0.0, 1.0],
-                major_axis: [0.0, 1.0, 0.0],
-                semi_axes_m: [0.03, 0.015],
-                confidence: 0.95,
-                covariance: diag(1e-5),
-                population_covariance: diag(1e-4),
-            }),
-            flags: TargetFlags::default(),
-        }],
-        tcp_offset_m: None,
-        synthetic: true,
-    }
-}
-
-pub fn command(e: Envelope) -> Command {
-    Command {
-        schema_version: SCHEMA_VERSION,
-        envelope: e,
-        action: CommandAction::Acknowledge,
-        refers_to: None,
-        issuer: Sender {
-            role: SenderRole::Operator,
-            id: agent(),
-        },
-        reason: None,
-    }
-}
-
-pub fn outcome(e: Envelope) -> Outcome {
-    Outcome {
-        schema_version: SCHEMA_VERSION,
-        envelope: e,
-        probe_init_message: MessageId::new("m6").expect("id"),
-        organ: organ("liver"),
-        location: location("whole"),
-        candidate_rank: 1,
-        executed_pose: FramedPose {
-            frame: Frame::World,
-            pose: Pose {
-                position: [-0.08, 0.05, 1.05],
-                orientation: PROBE_DOWN,
-            },
-        },
-        contact_force_n: Some(5.0),
-        verdict: ViewVerdict {
-            organ_seen: true,
-            anatomy_match: Some(true),
-            image_quality: ImageQuality::Good,
-        },
-        verdict_source: VerdictSource::Scripted,
-        ultrasound_frame: None,
-    }
-}
-
-pub fn status(e: Envelope) -> AgentStatus {
-    AgentStatus {
-        schema_version: SCHEMA_VERSION,
-        envelope: e,
-        role: AgentRole::Edge,
-        agent_id: agent(),
-        state: AgentState::Ready,
-        queue_depth: 0,
-        queue_capacity: 8,
-        recorder_present: Some(true),
-        warnings: Vec::new(),
-        uptime_s: 12.5,
-    }
-}
-
-pub fn error_report(e: Envelope) -> ErrorReport {
-    ErrorReport {
-        schema_version: SCHEMA_VERSION,
-        envelope: e,
-        cause: ErrorCause::Malformed,
-        key: Some("same/v1/site1/bed2/s1/target".into()),
-        message_id: None,
-        field: Some("primary.organ".into()),
-        stage: None,
-        text: "unknown organ".into(),
-    }
-}
-
-/// One message of `kind` for `session_id`, numbered `n`, published at `publish_ns`.
+/// One message of `kind` for `session_id`, numbered `n`, published at `publish_ns`: the
+/// schemas' example of the kind with this envelope.
 pub fn message(kind: MessageKind, session_id: &str, n: u64, publish_ns: u64) -> AnyMessage {
-    let e = envelope(session_id, n, publish_ns);
-    match kind {
-        MessageKind::Complaint => complaint(e).into(),
-        MessageKind::Target => target(e).into(),
-        MessageKind::Camera => camera(e).into(),
-        MessageKind::Observation => observation(e).into(),
-        MessageKind::Body => body(e).into(),
-        MessageKind::Anatomy => anatomy(e).into(),
-        MessageKind::ProbeInit => probe_init(e).into(),
-        MessageKind::Command => command(e).into(),
-        MessageKind::Outcome => outcome(e).into(),
-        MessageKind::Status => status(e).into(),
-        MessageKind::Error => error_report(e).into(),
-    }
+    let mut m = examples::example(kind, &route(session_id));
+    *m.envelope_mut() = envelope(session_id, n, publish_ns);
+    m
+}
+
+macro_rules! fixture {
+    ($($name:ident: $kind:ident => $ty:ident),* $(,)?) => {$(
+        /// The example message of its kind with the envelope `e`.
+        pub fn $name(e: Envelope) -> $ty {
+            let session = e.route.session.to_string();
+            let mut m = examples::example(MessageKind::$kind, &route(&session));
+            *m.envelope_mut() = e;
+            match m {
+                AnyMessage::$kind(m) => *m,
+                _ => unreachable!("example of the requested kind"),
+            }
+        }
+    )*};
+}
+
+fixture! {
+    anatomy: Anatomy => AnatomyState,
+    probe_init: ProbeInit => ProbeInitialization,
+    command: Command => Command,
+    status: Status => AgentStatus,
 }
 
 /// A small deterministic generator (SplitMix64) for seeded test inputs.

@@ -43,7 +43,10 @@ impl Surface {
             .iter()
             .find(|t| t.iter().any(|&i| i as usize >= vertices.len()))
         {
-            return Err(format!("triangle {t:?} indexes past {} vertices", vertices.len()));
+            return Err(format!(
+                "triangle {t:?} indexes past {} vertices",
+                vertices.len()
+            ));
         }
         if vertices.iter().any(|p| !p.iter().all(|c| c.is_finite())) {
             return Err("non-finite vertex".into());
@@ -64,7 +67,10 @@ impl Surface {
 
     pub fn bounding_box(&self) -> (Point3<f64>, Point3<f64>) {
         self.vertices.iter().fold(
-            (Point3::from([f64::INFINITY; 3]), Point3::from([f64::NEG_INFINITY; 3])),
+            (
+                Point3::from([f64::INFINITY; 3]),
+                Point3::from([f64::NEG_INFINITY; 3]),
+            ),
             |(lo, hi), p| (lo.inf(p), hi.sup(p)),
         )
     }

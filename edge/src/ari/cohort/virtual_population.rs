@@ -85,18 +85,19 @@ fn normal(sd: f64) -> Result<Normal<f64>, AriError> {
 pub fn generate(real: &Subject, count: usize, seed: u64) -> Result<Vec<Subject>, AriError> {
     let skeleton = real.skeleton.complete()?;
     let acs = *skeleton.acs();
-    let id_hash = real
-        .id
-        .bytes()
-        .fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
-            (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
-        });
+    let id_hash = real.id.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+    });
     let unit = normal(1.0)?;
     (0..count)
         .map(|n| {
-            let mut rng = ChaCha8Rng::seed_from_u64(seed ^ id_hash ^ (n as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15));
+            let mut rng = ChaCha8Rng::seed_from_u64(
+                seed ^ id_hash ^ (n as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15),
+            );
             let s = Vector3::from_fn(|a, _| 1.0 + BODY_SCALE_SD[a] * unit.sample(&mut rng));
-            let body = |p: &Point3<f64>| acs.to_parent(&Point3::from(acs.to_local(p).coords.component_mul(&s)));
+            let body = |p: &Point3<f64>| {
+                acs.to_parent(&Point3::from(acs.to_local(p).coords.component_mul(&s)))
+            };
             let mut organs = std::collections::BTreeMap::new();
             for (key, surface) in &real.organs {
                 let v = variability(key.as_str());
@@ -122,10 +123,17 @@ pub fn generate(real: &Subject, count: usize, seed: u64) -> Result<Vec<Subject>,
                 id: format!("{}.v{n}", real.id),
                 derived_from: Some(real.id.clone()),
                 organs,
-                bones: real.bones.iter().map(|(k, b)| (k.clone(), b.map(body))).collect(),
+                bones: real
+                    .bones
+                    .iter()
+                    .map(|(k, b)| (k.clone(), b.map(body)))
+                    .collect(),
                 skin: real.skin.as_ref().map(|b| b.map(body)),
                 skeleton: skel,
-                notes: vec![format!("virtual subject of `{}`, body scales {s:?}", real.id)],
+                notes: vec![format!(
+                    "virtual subject of `{}`, body scales {s:?}",
+                    real.id
+                )],
             })
         })
         .collect()

@@ -77,7 +77,10 @@ pub fn from_labels(volume: &LabelVolume, table: &LabelTable) -> PartialSkeleton 
             .is_empty();
     let thoracic = volume.voxel_centres(&table.group_ids(&["spine_thoracic"]));
     if has_cervical && !thoracic.is_empty() {
-        let top = thoracic.iter().map(|p| p.y).fold(f64::NEG_INFINITY, f64::max);
+        let top = thoracic
+            .iter()
+            .map(|p| p.y)
+            .fold(f64::NEG_INFINITY, f64::max);
         let band: Vec<_> = thoracic
             .into_iter()
             .filter(|p| p.y >= top - NECK_BAND_M)
@@ -130,8 +133,14 @@ mod tests {
         let right = s.get(Joint::RightHip).unwrap();
         // Ball of radius 10 mm: apex at +10 mm, estimate at −12 mm below it; the support
         // sphere clips the ball's top, so the centre sits within a few mm of the true one.
-        assert!((left - Point3::new(0.04, 0.02, 0.02)).norm() < 0.004, "{left}");
-        assert!((right - Point3::new(-0.04, 0.02, 0.02)).norm() < 0.004, "{right}");
+        assert!(
+            (left - Point3::new(0.04, 0.02, 0.02)).norm() < 0.004,
+            "{left}"
+        );
+        assert!(
+            (right - Point3::new(-0.04, 0.02, 0.02)).norm() < 0.004,
+            "{right}"
+        );
         assert!(s.get(Joint::LeftShoulder).is_none());
         assert!(s.get(Joint::Neck).is_none());
     }

@@ -91,7 +91,9 @@ impl Builder<'_> {
         if inside.is_empty() || outside.is_empty() {
             return;
         }
-        let mean = |s: &[usize]| s.iter().map(|&c| self.position(c)).sum::<Vector3<f64>>() / s.len() as f64;
+        let mean = |s: &[usize]| {
+            s.iter().map(|&c| self.position(c)).sum::<Vector3<f64>>() / s.len() as f64
+        };
         let outward = mean(&outside) - mean(&inside);
         match (inside.as_slice(), outside.as_slice()) {
             ([a], [b, c, d]) | ([b, c, d], [a]) => {
@@ -151,12 +153,18 @@ mod tests {
         for k in 0..n {
             for j in 0..n {
                 for i in 0..n {
-                    let d = ((i as f64 - c).powi(2) + (j as f64 - c).powi(2) + (k as f64 - c).powi(2)).sqrt();
+                    let d =
+                        ((i as f64 - c).powi(2) + (j as f64 - c).powi(2) + (k as f64 - c).powi(2))
+                            .sqrt();
                     values.push((radius - d + 0.5).clamp(0.0, 1.0) as f32);
                 }
             }
         }
-        Mask { dims: [n; 3], values, origin: [0.0; 3] }
+        Mask {
+            dims: [n; 3],
+            values,
+            origin: [0.0; 3],
+        }
     }
 
     #[test]

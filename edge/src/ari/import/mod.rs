@@ -214,7 +214,10 @@ pub fn mesh_subject(id: &str, dir: &Path) -> Result<Subject, AriError> {
         notes: vec!["keypoints: the mesh library has no humeri or spine".into()],
     };
     for path in &files {
-        let name = path.file_name().and_then(|n| n.to_str()).unwrap_or_default();
+        let name = path
+            .file_name()
+            .and_then(|n| n.to_str())
+            .unwrap_or_default();
         let organs = organ_for_label(LabelSource::Hubmap, name);
         if name.ends_with("_Skin.glb") {
             let skin = read(path)?;

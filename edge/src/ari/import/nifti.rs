@@ -32,7 +32,10 @@ pub fn voxel_to_ras(h: &NiftiHeader) -> (Matrix3<f64>, Vector3<f64>) {
     if h.sform_code > 0 {
         let rows = [h.srow_x, h.srow_y, h.srow_z];
         let m = Matrix3::from_fn(|i, j| f(rows[i][j]));
-        return (m, Vector3::new(f(h.srow_x[3]), f(h.srow_y[3]), f(h.srow_z[3])));
+        return (
+            m,
+            Vector3::new(f(h.srow_x[3]), f(h.srow_y[3]), f(h.srow_z[3])),
+        );
     }
     let spacing = Vector3::new(f(h.pixdim[1]), f(h.pixdim[2]), f(h.pixdim[3])).abs();
     if h.qform_code > 0 {
@@ -64,7 +67,10 @@ pub fn read_labels(path: &Path) -> Result<LabelVolume, AriError> {
     let h = obj.header().clone();
     let dim = h.dim().map_err(|e| nifti_err(path, e.to_string()))?;
     if dim.len() < 3 || dim[3..].iter().any(|&d| d > 1) {
-        return Err(nifti_err(path, format!("expected a 3-d volume, dim {dim:?}")));
+        return Err(nifti_err(
+            path,
+            format!("expected a 3-d volume, dim {dim:?}"),
+        ));
     }
     let dims = [dim[0], dim[1], dim[2]].map(usize::from);
     if h.scl_slope != 0.0 && (h.scl_slope != 1.0 || h.scl_inter != 0.0) {
@@ -83,7 +89,12 @@ pub fn read_labels(path: &Path) -> Result<LabelVolume, AriError> {
         NiftiType::Int32 => volume
             .into_nifti_typed_data::<i32>()
             .map(|v| v.into_iter().map(|x| x.clamp(0, 65535) as u16).collect()),
-        other => return Err(nifti_err(path, format!("voxel type {other:?} is not a label type"))),
+        other => {
+            return Err(nifti_err(
+                path,
+                format!("voxel type {other:?} is not a label type"),
+            ));
+        }
     }
     .map_err(|e| nifti_err(path, e.to_string()))?;
     if labels.len() != dims.iter().product::<usize>() {

@@ -254,7 +254,11 @@ impl Mask {
 mod tests {
     use super::*;
 
-    fn volume(dims: [usize; 3], spacing: [f64; 3], f: impl Fn(usize, usize, usize) -> u16) -> LabelVolume {
+    fn volume(
+        dims: [usize; 3],
+        spacing: [f64; 3],
+        f: impl Fn(usize, usize, usize) -> u16,
+    ) -> LabelVolume {
         let mut labels = Vec::new();
         for k in 0..dims[2] {
             for j in 0..dims[1] {
@@ -297,7 +301,9 @@ mod tests {
 
     #[test]
     fn smoothing_preserves_mass() {
-        let v = volume([9, 9, 9], [0.001; 3], |i, j, k| u16::from(i == 4 && j == 4 && k == 4));
+        let v = volume([9, 9, 9], [0.001; 3], |i, j, k| {
+            u16::from(i == 4 && j == 4 && k == 4)
+        });
         let mut m = v.mask(&[1], 4).unwrap();
         m.smooth(1.0);
         let total: f32 = m.values.iter().sum();
