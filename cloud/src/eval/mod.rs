@@ -94,7 +94,7 @@ impl Prediction {
 
 /// Reads a gold file (one [`GoldItem`] per line; blank lines skipped).
 pub fn read_gold(path: &Path) -> Result<Vec<GoldItem>, EvalError> {
-    read_lines(path, |v| serde_json::from_value(v))
+    read_lines(path, serde_json::from_value)
 }
 
 /// Reads a prediction file into id → prediction (a later line for an id replaces an earlier

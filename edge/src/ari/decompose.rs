@@ -249,20 +249,34 @@ pub(crate) mod tests {
     }
 
     #[test]
-    fn scaled_and_shifted_instance_gives_known_descriptors() {
+    fn rigidly_moved_instance_gives_its_rotation_and_shift() {
         let template = lattice();
         let stats = TemplateStats::of(&template);
-        let scale = Vector3::new(1.2, 0.9, 1.0);
+        let r = Rotation3::from_euler_angles(0.05, -0.04, 0.08);
         let shift = Vector3::new(0.01, -0.02, 0.005);
         let instance: Vec<_> = template
             .iter()
-            .map(|p| stats.centroid + (p - stats.centroid).component_mul(&scale) + shift)
+            .map(|p| stats.centroid + r * (p - stats.centroid) + shift)
             .collect();
         let d = decompose(&template, &stats, &instance).unwrap();
         assert!((d.delta_c - shift).norm() < 1e-12);
-        let expected = scale.map(f64::ln);
-        assert!((d.log_scale - expected).norm() < 0.02, "{:?}", d.log_scale);
-        assert!((d.volume_ratio() - scale.product()).abs() < 0.03);
+        assert!((d.rotation.matrix() - r.matrix()).norm() < 1e-9);
+        assert!(d.log_scale.norm() < 1e-6, "{:?}", d.log_scale);
+        assert!(d.rmse < 1e-9);
+    }
+
+    #[test]
+    fn scaled_ellipsoid_gives_its_log_scale() {
+        let (unit, _) = crate::ari::template::icosphere(3);
+        let axes = Vector3::new(0.08, 0.05, 0.03);
+        let template: Vec<_> = unit.iter().map(|u| Point3::from(u.component_mul(&axes))).collect();
+        let stats = TemplateStats::of(&template);
+        let scale = Vector3::new(1.2, 0.9, 1.1);
+        let instance: Vec<_> = template.iter().map(|p| Point3::from(p.coords.component_mul(&scale))).collect();
+        let d = decompose(&template, &stats, &instance).unwrap();
+        // Up to the ε of the scale ratio (≈ 1e-9 m / σ).
+        assert!((d.log_scale - scale.map(f64::ln)).norm() < 1e-3, "{:?}", d.log_scale);
+        assert!((d.volume_ratio() - scale.product()).abs() < 1e-3);
     }
 
     #[test]
@@ -271,8 +285,9 @@ pub(crate) mod tests {
         let stats = TemplateStats::of(&template);
         let d = decompose(&template, &stats, &template).unwrap();
         assert!(d.delta_c.norm() < 1e-15);
-        assert!(d.log_scale.norm() < 1e-9);
+        // Only the ε of the scale ratio remains.
+        assert!(d.log_scale.norm() < 1e-6);
         assert!(d.rmse < 1e-12);
-        assert!(d.rotation.angle() < 1e-9);
+        assert!((d.rotation.matrix() - Matrix3::identity()).norm() < 1e-9);
     }
 }

@@ -78,12 +78,19 @@ impl LinearModel {
         let yc = DMatrix::from_fn(n, 3, |i, j| y[i][j] - y_mean[j]);
         let w_t: DMatrix<f64> = match method {
             Method::Ols => {
-                let svd = xc.svd(true, true);
-                let tol = svd.singular_values.max() * 1e-12 * n.max(FEATURE_DIM) as f64;
-                svd.solve(&yc, tol).map_err(|e| AriError::Training {
+                // The SVD is taken of the tall orientation (pinv(X) = pinv(Xᵀ)ᵀ), which
+                // nalgebra handles accurately for either shape of the data.
+                let err = |e: &str| AriError::Training {
                     organ: String::new(),
                     message: format!("OLS: {e}"),
-                })?
+                };
+                let tol = xc.singular_values().max() * 1e-12 * n.max(FEATURE_DIM) as f64;
+                let pinv = if n >= FEATURE_DIM {
+                    xc.pseudo_inverse(tol).map_err(err)?
+                } else {
+                    xc.transpose().pseudo_inverse(tol).map_err(err)?.transpose()
+                };
+                pinv * yc
             }
             Method::Ridge { lambda } => {
                 if !(lambda.is_finite() && lambda > 0.0) {
@@ -152,10 +159,11 @@ mod tests {
         let (x, y, _) = exact_linear_data(4);
         let fit = LinearModel::fit(&x, &y, Method::Ols).unwrap();
         for (xi, yi) in x.iter().zip(&y) {
-            assert!((fit.predict(xi) - yi).norm() < 1e-9);
+            let err = (fit.predict(xi) - yi).norm();
+            assert!(err < 1e-9, "{err}");
         }
         let one = LinearModel::fit(&x[..1], &y[..1], Method::Ols).unwrap();
-        assert_eq!(one.weights, SMatrix::zeros());
+        assert_eq!(one.weights, SMatrix::<f64, 3, FEATURE_DIM>::zeros());
         assert!((one.bias - y[0]).norm() < 1e-15);
     }
 }
