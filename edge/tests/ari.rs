@@ -16,9 +16,10 @@ use same_schemas::{Frame, MacroParameters, Validate};
 
 const SEED: u64 = 20_240_110;
 const VIRTUAL_PER_SUBJECT: usize = 24;
+const RIDGE_LAMBDA: f64 = 1e-3;
 
 fn manifest() -> serde_json::Value {
-    serde_json::from_str(PRIOR_V1_MANIFEST).unwrap()
+    serde_json::from_str(PRIOR_V1_MANIFEST).expect("manifest is JSON")
 }
 
 #[test]
@@ -28,11 +29,16 @@ fn committed_prior_matches_its_manifest() {
     assert_eq!(m["bytes"].as_u64().unwrap(), PRIOR_V1.len() as u64);
     assert!(PRIOR_V1.len() < 2_000_000);
     let asset = PriorAsset::from_bytes(PRIOR_V1).unwrap();
-    assert_eq!(asset.to_bytes().unwrap(), PRIOR_V1, "the asset is in canonical form");
+    assert_eq!(
+        asset.to_bytes().unwrap(),
+        PRIOR_V1,
+        "the asset is in canonical form"
+    );
 }
 
 fn rest_skeleton() -> Skeleton {
-    let model = BodyModel::from_asset_bytes(include_bytes!("../assets/body_model_v1.bin")).unwrap();
+    let model = BodyModel::from_asset_bytes(include_bytes!("../assets/body_model_v1.bin"))
+        .expect("committed body model");
     let macros = MacroParameters {
         gender: 1.0,
         age: 0.5,
@@ -41,9 +47,9 @@ fn rest_skeleton() -> Skeleton {
         height: 0.5,
         proportions: 0.5,
     };
-    let shaped = model.shape(&macros).unwrap();
+    let shaped = model.shape(&macros).expect("valid macros");
     let rig = shaped.rest_rig(Frame::World, &JointTransform::identity());
-    Skeleton::from_rig(&rig).unwrap()
+    Skeleton::from_rig(&rig).expect("the rest rig has the whitelist joints")
 }
 
 #[test]
@@ -54,18 +60,29 @@ fn prior_instantiates_valid_organs_on_the_body_model_fast() {
     assert_eq!(organs.len(), prior.organs().count());
     let acs = skeleton.acs();
     for o in &organs {
-        o.validate().unwrap_or_else(|e| panic!("{}: {e}", o.organ.as_str()));
+        o.validate()
+            .unwrap_or_else(|e| panic!("{}: {e}", o.organ.as_str()));
         assert!(o.landmarks[0].location.is_whole());
         // Every organ lies in the trunk: between 0.3 m below mid-hip and 0.3 m above the shoulders.
         let local = acs.to_local(&o.centroid.into());
-        assert!((-0.3..0.9).contains(&local.y), "{}: {local}", o.organ.as_str());
+        assert!(
+            (-0.3..0.9).contains(&local.y),
+            "{}: {local}",
+            o.organ.as_str()
+        );
     }
     let by = |k: &str| {
         let key = OrganKey::new(k).unwrap();
-        organs.iter().find(|o| o.organ == key).map(|o| acs.to_local(&o.centroid.into()))
+        organs
+            .iter()
+            .find(|o| o.organ == key)
+            .map(|o| acs.to_local(&o.centroid.into()))
     };
     if let (Some(liver), Some(spleen)) = (by("liver"), by("spleen")) {
-        assert!(liver.x < spleen.x, "liver on the subject's right of the spleen");
+        assert!(
+            liver.x < spleen.x,
+            "liver on the subject's right of the spleen"
+        );
     }
     if let (Some(bladder), Some(heart)) = (by("urinary_bladder"), by("heart")) {
         assert!(bladder.y < heart.y);
@@ -86,8 +103,8 @@ fn prior_instantiates_valid_organs_on_the_body_model_fast() {
 #[test]
 fn unknown_organ_and_bad_assets_are_typed_errors() {
     let prior = Prior::v1().unwrap();
-    let thymus = OrganKey::new("thymus").unwrap();
-    let err = prior.instantiate_organ(&rest_skeleton(), thymus, Options::default());
+    let stomach = OrganKey::new("stomach").unwrap();
+    let err = prior.instantiate_organ(&rest_skeleton(), stomach, Options::default());
     assert!(matches!(err, Err(AriError::UnknownOrgan(_))));
     assert!(matches!(Prior::from_bytes(b"{}"), Err(AriError::Asset(_))));
 }
@@ -116,7 +133,10 @@ fn build_prior_v1() {
     )
     .unwrap();
     let t = Instant::now();
-    let real = CohortManifest::read(dir.path()).unwrap().import(&ImportConfig::default()).unwrap();
+    let real = CohortManifest::read(dir.path())
+        .unwrap()
+        .import(&ImportConfig::default())
+        .unwrap();
     eprintln!("import: {:?}", t.elapsed());
     for s in &real {
         eprintln!(
@@ -135,20 +155,41 @@ fn build_prior_v1() {
             subjects.extend(virtual_population::generate(s, VIRTUAL_PER_SUBJECT, SEED).unwrap());
         }
     }
-    let paper = ["aorta", "bladder", "heart", "left kidney", "right kidney", "liver", "lung", "pancreas", "spleen", "thyroid"];
+    let paper = [
+        "aorta",
+        "bladder",
+        "heart",
+        "left kidney",
+        "right kidney",
+        "liver",
+        "lung",
+        "pancreas",
+        "spleen",
+        "thyroid",
+    ];
     let mut organs: Vec<OrganKey> = paper
         .iter()
         .flat_map(|p| organ_for_label(LabelSource::Paper, p))
         .chain(OrganKey::new("lung_right"))
         .chain(OrganKey::new("inferior_vena_cava"))
         .collect();
-    organs.dedup();
+    let mut seen = Vec::new();
+    organs.retain(|k| {
+        let new = !seen.contains(k);
+        seen.push(*k);
+        new
+    });
     let trainable: Vec<OrganKey> = organs
         .into_iter()
         .filter(|k| {
-            let ok = subjects.iter().any(|s| s.organs.contains_key(k) && s.skeleton.complete().is_ok());
+            let ok = subjects
+                .iter()
+                .any(|s| s.organs.contains_key(k) && s.skeleton.complete().is_ok());
             if !ok {
-                eprintln!("{}: no subject with a complete skeleton has it; not in the prior", k.as_str());
+                eprintln!(
+                    "{}: no subject with a complete skeleton has it; not in the prior",
+                    k.as_str()
+                );
             }
             ok
         })
@@ -156,7 +197,11 @@ fn build_prior_v1() {
     let config = TrainConfig {
         reference: "icrp_am".into(),
         organs: trainable,
-        method: Method::Ols,
+        // OLS on the near-collinear features of a two-subject population extrapolates
+        // wildly on a body-model rig; a small ridge penalty keeps the regressors bounded.
+        method: Method::Ridge {
+            lambda: RIDGE_LAMBDA,
+        },
         seed: Some(SEED),
         sources: vec![
             "data/anatomy/icrp110 AM, AF (ICRP Publication 110)".into(),
@@ -179,7 +224,10 @@ fn build_prior_v1() {
         );
     }
     let bytes = asset.to_bytes().unwrap();
-    let again = prior::train(&subjects, &config).unwrap().to_bytes().unwrap();
+    let again = prior::train(&subjects, &config)
+        .unwrap()
+        .to_bytes()
+        .unwrap();
     assert_eq!(bytes, again, "training is deterministic");
     let assets = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets");
     std::fs::write(assets.join("ari_prior_v1.json"), &bytes).unwrap();

@@ -1,5 +1,7 @@
 //! The `same` command line: `same <verb>`.
 
+mod build;
+mod ground;
 mod inspect;
 mod models;
 mod publish;
@@ -39,6 +41,10 @@ pub enum Command {
     Schema(schema::Args),
     /// Fetch or check the pinned models.
     Models(models::Args),
+    /// Build a committed asset from `../shared` (`same build db`).
+    Build(build::Args),
+    /// Ground a complaint (CSG) offline: organ, task and locations with evidence.
+    Ground(ground::Args),
     /// Record live messages to MCAP (rotating per session and size).
     Record(record::Args),
     /// Summarise a recording: channels, counts, sessions, metadata, pipeline chains.
@@ -65,6 +71,8 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Schema(args) => return schema::run(args),
         Command::Models(args) => return models::run(args),
         Command::Inspect(args) => return inspect::run(args),
+        Command::Build(args) => return build::run(args),
+        Command::Ground(args) => return ground::run(args),
         Command::Recover(args) => return recover::run(args),
         _ => {}
     }
@@ -77,7 +85,12 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             Command::Watch(args) => watch::run(&cli.zenoh, args).await,
             Command::Publish(args) => publish::run(&cli.zenoh, args).await,
             Command::Record(args) => record::run(&cli.zenoh, args).await,
-            Command::Schema(_) | Command::Models(_) | Command::Inspect(_) | Command::Recover(_) => {
+            Command::Schema(_)
+            | Command::Models(_)
+            | Command::Inspect(_)
+            | Command::Recover(_)
+            | Command::Build(_)
+            | Command::Ground(_) => {
                 unreachable!("handled above")
             }
         }

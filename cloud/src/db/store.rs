@@ -125,7 +125,27 @@ impl Database {
             source,
         };
         let file = fs::File::open(path).map_err(io)?;
-        let reader = BufReader::new(zstd::Decoder::new(file).map_err(io)?);
+        Self::read(zstd::Decoder::new(file).map_err(io)?, path)
+    }
+
+    /// The committed database, compiled into the binary: run time needs no file.
+    pub fn committed() -> Result<Self, StoreError> {
+        const BYTES: &[u8] = include_bytes!("../../assets/semantic_db_v1.jsonl.zst");
+        let origin = Path::new(super::DEFAULT_DB_PATH);
+        let decoder = zstd::Decoder::new(BYTES).map_err(|source| StoreError::Io {
+            path: origin.to_owned(),
+            source,
+        })?;
+        Self::read(decoder, origin)
+    }
+
+    /// Reads the decompressed file content; `path` names the origin in errors.
+    fn read(decompressed: impl std::io::Read, path: &Path) -> Result<Self, StoreError> {
+        let io = |source| StoreError::Io {
+            path: path.to_owned(),
+            source,
+        };
+        let reader = BufReader::new(decompressed);
         let mut lines = reader.lines();
         let json = |line, source| StoreError::Json {
             path: path.to_owned(),

@@ -269,13 +269,23 @@ pub(crate) mod tests {
     fn scaled_ellipsoid_gives_its_log_scale() {
         let (unit, _) = crate::ari::template::icosphere(3);
         let axes = Vector3::new(0.08, 0.05, 0.03);
-        let template: Vec<_> = unit.iter().map(|u| Point3::from(u.component_mul(&axes))).collect();
+        let template: Vec<_> = unit
+            .iter()
+            .map(|u| Point3::from(u.component_mul(&axes)))
+            .collect();
         let stats = TemplateStats::of(&template);
         let scale = Vector3::new(1.2, 0.9, 1.1);
-        let instance: Vec<_> = template.iter().map(|p| Point3::from(p.coords.component_mul(&scale))).collect();
+        let instance: Vec<_> = template
+            .iter()
+            .map(|p| Point3::from(p.coords.component_mul(&scale)))
+            .collect();
         let d = decompose(&template, &stats, &instance).unwrap();
         // Up to the ε of the scale ratio (≈ 1e-9 m / σ).
-        assert!((d.log_scale - scale.map(f64::ln)).norm() < 1e-3, "{:?}", d.log_scale);
+        assert!(
+            (d.log_scale - scale.map(f64::ln)).norm() < 1e-3,
+            "{:?}",
+            d.log_scale
+        );
         assert!((d.volume_ratio() - scale.product()).abs() < 1e-3);
     }
 

@@ -129,12 +129,14 @@ mod tests {
 
     #[test]
     fn sform_wins_over_qform() {
-        let mut h = NiftiHeader::default();
-        h.sform_code = 2;
-        h.qform_code = 0;
-        h.srow_x = [3.0, 0.0, 0.0, -178.0];
-        h.srow_y = [0.0, 3.0, 0.0, 11.3];
-        h.srow_z = [0.0, 0.0, 3.0, 94.3];
+        let mut h = NiftiHeader {
+            sform_code: 2,
+            qform_code: 0,
+            srow_x: [3.0, 0.0, 0.0, -178.0],
+            srow_y: [0.0, 3.0, 0.0, 11.3],
+            srow_z: [0.0, 0.0, 3.0, 94.3],
+            ..NiftiHeader::default()
+        };
         let (m, t) = voxel_to_ras(&h);
         assert_eq!(m, Matrix3::from_diagonal_element(3.0));
         assert!((t - Vector3::new(-178.0, 11.3, 94.3)).norm() < 1e-4);

@@ -232,10 +232,10 @@ impl Mask {
         };
         let strides = [1, self.dims[0], self.dims[0] * self.dims[1]];
         let mut scratch = vec![0.0f32; self.values.len()];
-        for axis in 0..3 {
-            let (len, stride) = (self.dims[axis] as isize, strides[axis]);
+        for (&dim, &stride) in self.dims.iter().zip(&strides) {
+            let len = dim as isize;
             for (v, out) in scratch.iter_mut().enumerate() {
-                let pos = ((v / stride) % self.dims[axis]) as isize;
+                let pos = ((v / stride) % dim) as isize;
                 let mut acc = 0.0f32;
                 for (t, w) in kernel.iter().enumerate() {
                     let q = pos + t as isize - radius;
