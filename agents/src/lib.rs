@@ -4,6 +4,10 @@
 //! `same-recordings`) to typed Zenoh publish and subscribe ([`runtime`]).
 
 pub mod cli;
+pub mod cloud_agent;
+pub mod demo;
+pub mod edge_agent;
+pub mod edge_stages;
 pub mod models;
 pub mod recorder;
 pub mod runtime;

@@ -35,7 +35,12 @@ pub enum Thing {
 
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     match &args.thing {
-        Thing::Db { semantic, out, no_curated, json } => {
+        Thing::Db {
+            semantic,
+            out,
+            no_curated,
+            json,
+        } => {
             let started = Instant::now();
             let options = BuildOptions::default().with_curated(!no_curated);
             let built = db::build(semantic, &options)?;

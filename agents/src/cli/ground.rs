@@ -72,8 +72,12 @@ fn grounder(args: &Args) -> anyhow::Result<Grounder> {
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let grounder = grounder(args)?;
     if let (Some(input), Some(out)) = (&args.input, &args.out) {
-        let reader = BufReader::new(File::open(input).with_context(|| format!("opening {}", input.display()))?);
-        let mut writer = BufWriter::new(File::create(out).with_context(|| format!("creating {}", out.display()))?);
+        let reader = BufReader::new(
+            File::open(input).with_context(|| format!("opening {}", input.display()))?,
+        );
+        let mut writer = BufWriter::new(
+            File::create(out).with_context(|| format!("creating {}", out.display()))?,
+        );
         jsonl::ground_jsonl(&grounder, reader, &mut writer)?;
         writer.flush()?;
         return Ok(ExitCode::SUCCESS);
@@ -91,8 +95,11 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         println!("{}", serde_json::to_string_pretty(&value)?);
     } else {
         for (i, t) in g.targets().enumerate() {
-            let locations: Vec<String> =
-                t.locations.iter().map(|l| format!("{} {:.2}", l.location, l.score)).collect();
+            let locations: Vec<String> = t
+                .locations
+                .iter()
+                .map(|l| format!("{} {:.2}", l.location, l.score))
+                .collect();
             println!(
                 "{} {} ({}) confidence {:.2}: {}",
                 if i == 0 { "primary  " } else { "secondary" },
@@ -103,7 +110,10 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             );
         }
         for e in g.evidence.iter().take(5) {
-            println!("  evidence {} {:.3} [{}] {}: {}", e.unit_id, e.score, e.source, e.organ, e.symptom);
+            println!(
+                "  evidence {} {:.3} [{}] {}: {}",
+                e.unit_id, e.score, e.source, e.organ, e.symptom
+            );
         }
         if g.low_confidence {
             println!("  (low confidence)");

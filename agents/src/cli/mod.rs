@@ -1,6 +1,7 @@
 //! The `same` command line: `same <verb>`.
 
 mod build;
+mod demo;
 mod ground;
 mod inspect;
 mod models;
@@ -31,6 +32,8 @@ pub struct Cli {
 /// The verbs.
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// Run the whole chain in one process (triage, cloud, edge, robot, recorder) and record it.
+    Demo(demo::Args),
     /// Run an in-process Zenoh router.
     Router(router::Args),
     /// Pretty-print live messages.
@@ -81,6 +84,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         .build()?;
     runtime.block_on(async move {
         match cli.command {
+            Command::Demo(args) => demo::run(args).await,
             Command::Router(args) => router::run(&cli.zenoh, args).await,
             Command::Watch(args) => watch::run(&cli.zenoh, args).await,
             Command::Publish(args) => publish::run(&cli.zenoh, args).await,

@@ -32,6 +32,11 @@ pub struct BodyModel {
 }
 
 impl BodyModel {
+    /// The committed asset, compiled into the binary: run time needs no file.
+    pub fn committed() -> Result<Self, BodyError> {
+        Self::from_asset_bytes(include_bytes!("../../assets/body_model_v1.bin"))
+    }
+
     /// Loads the committed asset at `path` (see [`asset`] for the format).
     pub fn load(path: &Path) -> Result<Self, BodyError> {
         let bytes = std::fs::read(path).map_err(|e| BodyError::io(path, e))?;

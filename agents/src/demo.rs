@@ -1,0 +1,398 @@
+//! `same demo`: the whole chain in one process on an embedded Zenoh peer — a scripted triage
+//! with three complaints, the cloud agent (CSG), the edge agent (body fit, ARI, ATI), a
+//! scripted robot that reports outcomes, and the recorder writing MCAP.
+//!
+//! The body observation is **synthetic**: the committed body model at its default shape,
+//! with keypoints taken from the model's landmark table. Every message says so.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Duration;
+
+use same_cloud::ground::Grounder;
+use same_edge::body::fit::{Landmarks, ModelPoint, default_macros};
+use same_edge::body::{BodyModel, JointTransform, Pose};
+use same_edge::mesh_io::vertex_normals;
+use same_schemas::{
+    AgentId, AnyMessage, AssetRef, BodyObservation, Complaint, ComplaintId, DepthStatus, Envelope,
+    Frame, ImageQuality, KeyFilter, Keypoint3d, Mesh, MessageKind, ObservationSource, Outcome,
+    ProbeInitialization, Route, SCHEMA_VERSION, Sender, SenderRole, SkinSurface, VerdictSource,
+    ViewVerdict,
+};
+
+use crate::edge_stages::EdgeStages;
+use crate::recorder::{self, RecorderConfig, RecorderReport};
+use crate::runtime::Bus;
+use crate::{cloud_agent, edge_agent};
+
+/// The scripted triage's complaints: a liver case, a right-kidney case and an ambiguous one.
+pub const COMPLAINTS: [&str; 3] = [
+    "Dull ache under the right ribs and a swollen abdomen; the liver feels enlarged",
+    "Sharp right flank pain spreading to the groin, with blood in the urine",
+    "I have felt tired and unwell for weeks with some discomfort in my tummy",
+];
+
+/// A synthetic observation of the committed body model at its default shape, standing in
+/// `world` (the model frame, metres): keypoints from the landmark table, skin with normals.
+pub fn synthetic_observation(
+    model: &BodyModel,
+    envelope: Envelope,
+) -> anyhow::Result<BodyObservation> {
+    let shaped = model.shape(&default_macros())?;
+    let posed = shaped.pose(&Pose::rest(model.joint_count(), JointTransform::identity()))?;
+    let rig = posed.rig();
+    let head = |i: usize| rig.joints[i].head;
+    let landmarks = Landmarks::new(model)?;
+    let keypoints_3d = landmarks
+        .iter()
+        .map(|(name, point)| {
+            let position = match point {
+                ModelPoint::Joint(i) => head(i),
+                ModelPoint::Midpoint(a, b) => {
+                    let (p, q) = (head(a), head(b));
+                    [
+                        (p[0] + q[0]) / 2.0,
+                        (p[1] + q[1]) / 2.0,
+                        (p[2] + q[2]) / 2.0,
+                    ]
+                }
+                ModelPoint::Vertex(v) => posed.skin()[v as usize].coords.into(),
+            };
+            Keypoint3d {
+                name,
+                position,
+                confidence: 0.95,
+                depth: DepthStatus::Geometric,
+            }
+        })
+        .collect();
+    let triangles = model.skin_triangles().to_vec();
+    let normals = vertex_normals(posed.skin(), &triangles);
+    let f32x3 = |x: f64, y: f64, z: f64| [x as f32, y as f32, z as f32];
+    let skin = Mesh {
+        frame: Frame::World,
+        vertices: posed.skin().iter().map(|p| f32x3(p.x, p.y, p.z)).collect(),
+        triangles,
+        normals: Some(normals.iter().map(|n| f32x3(n.x, n.y, n.z)).collect()),
+    };
+    Ok(BodyObservation {
+        schema_version: SCHEMA_VERSION,
+        envelope,
+        frame: Frame::World,
+        source: ObservationSource::Synthetic,
+        camera_message: None,
+        image_size: None,
+        keypoints_2d: Vec::new(),
+        keypoints_3d,
+        skin: Some(SkinSurface::Mesh { mesh: skin }),
+        synthetic: true,
+    })
+}
+
+/// The scripted robot's verdict on the best candidate of a probe initialization: the organ
+/// counts as seen when the probe faces the skin squarely (`s_align >= 0.8`). Synthetic.
+pub fn scripted_outcome(bus: &Bus, probe: &ProbeInitialization) -> Option<Outcome> {
+    let target = probe.targets.iter().find(|t| !t.candidates.is_empty())?;
+    let best = &target.candidates[0];
+    let seen = best.s_align >= 0.8;
+    Some(Outcome {
+        schema_version: SCHEMA_VERSION,
+        envelope: bus.envelope(
+            probe.envelope.route.clone(),
+            [probe.envelope.message_id.clone()],
+        ),
+        probe_init_message: probe.envelope.message_id.clone(),
+        organ: probe.organ,
+        location: target.location.clone(),
+        candidate_rank: best.rank,
+        executed_pose: same_schemas::FramedPose {
+            frame: Frame::World,
+            pose: best.pose,
+        },
+        contact_force_n: None,
+        verdict: ViewVerdict {
+            organ_seen: seen,
+            anatomy_match: None,
+            image_quality: if seen {
+                ImageQuality::Adequate
+            } else {
+                ImageQuality::Poor
+            },
+        },
+        verdict_source: VerdictSource::Scripted,
+        ultrasound_frame: None,
+    })
+}
+
+/// What the demo ran and wrote.
+#[derive(Debug)]
+pub struct DemoReport {
+    /// Every message seen on the bus, in arrival order.
+    pub messages: Vec<AnyMessage>,
+    pub recording: RecorderReport,
+}
+
+/// Runs the demo on `bus` for `complaints`, recording into `out_dir`.
+pub async fn run(
+    bus: &Bus,
+    grounder: Grounder,
+    db_assets: Vec<AssetRef>,
+    complaints: &[&str],
+    out_dir: PathBuf,
+    timeout: Duration,
+) -> anyhow::Result<DemoReport> {
+    let route = Route {
+        site: "demo-site".parse()?,
+        bed: "bed-1".parse()?,
+        session: format!("demo-{}", same_schemas::now_ns() / 1_000_000_000).parse()?,
+    };
+    let (stop_tx, _) = tokio::sync::broadcast::channel::<()>(1);
+    let stop = |tx: &tokio::sync::broadcast::Sender<()>| {
+        let mut rx = tx.subscribe();
+        async move {
+            let _ = rx.recv().await;
+        }
+    };
+    let monitor = bus.subscribe::<AnyMessage>(&KeyFilter::all()).await?;
+    let recorder_config = RecorderConfig {
+        keyexpr: KeyFilter::all().to_string(),
+        out_dir,
+        prefix: "demo".into(),
+        max_file_bytes: 512 * 1024 * 1024,
+        agent: AgentId::new("demo-recorder")?,
+    };
+    let rec_bus = bus.clone();
+    let rec_stop = stop(&stop_tx);
+    let recording =
+        tokio::spawn(async move { recorder::run(&rec_bus, &recorder_config, rec_stop).await });
+    let stages = Arc::new(EdgeStages::committed()?);
+    let cloud = tokio::spawn(cloud_agent::run(
+        bus.clone(),
+        Arc::new(grounder),
+        db_assets,
+        stop(&stop_tx),
+    ));
+    let edge = tokio::spawn(edge_agent::run(
+        bus.clone(),
+        stages.clone(),
+        route.site.clone(),
+        route.bed.clone(),
+        stop(&stop_tx),
+    ));
+    tokio::time::sleep(Duration::from_millis(300)).await;
+
+    let model = BodyModel::committed()?;
+    let observation = synthetic_observation(&model, bus.envelope(route.clone(), []))?;
+    bus.publish(&observation).await?;
+    for (i, text) in complaints.iter().enumerate() {
+        let complaint = Complaint {
+            schema_version: SCHEMA_VERSION,
+            envelope: bus.envelope(route.clone(), []),
+            complaint_id: ComplaintId::new(format!("demo-{}", i + 1))?,
+            text: (*text).to_owned(),
+            language: "en".into(),
+            sender: Sender {
+                role: SenderRole::Triage,
+                id: AgentId::new("demo-triage")?,
+            },
+        };
+        bus.publish(&complaint).await?;
+    }
+
+    // The scripted robot, inline: answer each probe initialization with an outcome, until
+    // every complaint has a probe initialization or an error.
+    let mut messages = Vec::new();
+    let mut answered = 0;
+    let deadline = tokio::time::Instant::now() + timeout;
+    while answered < complaints.len() {
+        let Ok(Some(r)) = tokio::time::timeout_at(deadline, monitor.recv()).await else {
+            anyhow::bail!(
+                "timed out: {answered} of {} complaints answered",
+                complaints.len()
+            );
+        };
+        match &r.message {
+            AnyMessage::ProbeInit(p) => {
+                answered += 1;
+                if let Some(outcome) = scripted_outcome(bus, p) {
+                    bus.publish(&outcome).await?;
+                }
+            }
+            AnyMessage::Error(e) if e.stage.is_some() => answered += 1,
+            _ => {}
+        }
+        messages.push(r.message);
+    }
+    // Let the last outcomes reach the recorder, then stop every agent.
+    while let Ok(Some(r)) = tokio::time::timeout(Duration::from_millis(500), monitor.recv()).await {
+        messages.push(r.message);
+    }
+    let _ = stop_tx.send(());
+    cloud.await??;
+    edge.await??;
+    let recording = recording.await??;
+    Ok(DemoReport {
+        messages,
+        recording,
+    })
+}
+
+/// A readable summary of a demo run, one block per complaint: the grounded target with its
+/// evidence, then what the edge and the robot did with it.
+pub fn summary(report: &DemoReport) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::new();
+    let ms = |e: &Envelope| {
+        e.latencies
+            .iter()
+            .map(|l| format!("{} {:.1} ms", l.stage, l.duration_ns as f64 / 1e6))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let round = |p: [f64; 3]| p.map(|x| (x * 1000.0).round() / 1000.0);
+    fn children<'a>(
+        messages: &'a [AnyMessage],
+        id: &'a same_schemas::MessageId,
+    ) -> impl Iterator<Item = &'a AnyMessage> + 'a {
+        messages
+            .iter()
+            .filter(move |m| m.envelope().parents.contains(id))
+    }
+    for m in &report.messages {
+        let AnyMessage::Target(t) = m else { continue };
+        let text = report
+            .messages
+            .iter()
+            .find_map(|m| match m {
+                AnyMessage::Complaint(c) if c.envelope.message_id == t.complaint_message => {
+                    Some(c.text.as_str())
+                }
+                _ => None,
+            })
+            .unwrap_or_default();
+        let _ = writeln!(s, "\ncomplaint {}: \"{text}\"", t.complaint_id);
+        let locations: Vec<String> = t
+            .primary
+            .locations
+            .iter()
+            .map(|l| format!("{} {:.2}", l.location, l.score))
+            .collect();
+        let _ = writeln!(
+            s,
+            "  CSG: {} ({}) confidence {:.2}{}; locations {}; {}",
+            t.primary.organ,
+            t.primary.task.as_str(),
+            t.primary.confidence,
+            if t.low_confidence {
+                " (low confidence)"
+            } else {
+                ""
+            },
+            locations.join(", "),
+            ms(&t.envelope)
+        );
+        for sec in &t.secondary {
+            let _ = writeln!(
+                s,
+                "    secondary {} confidence {:.2}",
+                sec.organ, sec.confidence
+            );
+        }
+        for e in t.evidence.iter().take(3) {
+            let _ = writeln!(
+                s,
+                "    evidence {} {:.3} [{}] {}: {}",
+                e.unit_id, e.score, e.source, e.organ, e.symptom
+            );
+        }
+        for child in children(&report.messages, &t.envelope.message_id) {
+            match child {
+                AnyMessage::Body(b) => {
+                    let _ = writeln!(s, "  body fit (synthetic): {}", ms(&b.envelope));
+                }
+                AnyMessage::Anatomy(a) => {
+                    let organs: Vec<&str> = a.organs.iter().map(|o| o.organ.as_str()).collect();
+                    let _ = writeln!(s, "  ARI: {} organs: {}", organs.len(), organs.join(", "));
+                }
+                AnyMessage::ProbeInit(p) => {
+                    let _ = writeln!(s, "  ATI {}: {}", p.organ, ms(&p.envelope));
+                    for target in &p.targets {
+                        let fallback = if target.flags.fallback_to_centroid {
+                            format!(
+                                " (requested {}, fell back to the centroid)",
+                                target.requested.as_deref().unwrap_or("?")
+                            )
+                        } else {
+                            String::new()
+                        };
+                        let _ = writeln!(
+                            s,
+                            "    target {} at {:?} m{fallback}",
+                            target.location,
+                            round(target.p_tar)
+                        );
+                        for c in &target.candidates {
+                            let _ = writeln!(
+                                s,
+                                "      #{} contact {:?} s_align {:.3} s_skel {:.3} score {:.3} {:?} {:?}",
+                                c.rank,
+                                round(c.contact),
+                                c.s_align,
+                                c.s_skel,
+                                c.score,
+                                c.access,
+                                c.view
+                            );
+                        }
+                    }
+                    for o in children(&report.messages, &p.envelope.message_id) {
+                        if let AnyMessage::Outcome(o) = o {
+                            let _ = writeln!(
+                                s,
+                                "  robot (scripted): executed {} candidate #{}, organ seen: {}",
+                                o.location, o.candidate_rank, o.verdict.organ_seen
+                            );
+                        }
+                    }
+                }
+                AnyMessage::Error(e) => {
+                    let _ = writeln!(
+                        s,
+                        "  refused by {}: {}",
+                        e.stage.as_deref().unwrap_or("the edge"),
+                        e.text
+                    );
+                }
+                _ => {}
+            }
+        }
+    }
+    let files: Vec<String> = report
+        .recording
+        .files
+        .iter()
+        .map(|f| f.display().to_string())
+        .collect();
+    let _ = writeln!(
+        s,
+        "\nrecorded {} messages ({} undecoded) to {}",
+        report.recording.messages,
+        report.recording.undecoded,
+        files.join(", ")
+    );
+    let _ = writeln!(
+        s,
+        "All data in this run are synthetic (a rendered body model, scripted triage and robot)."
+    );
+    s
+}
+
+/// The kinds of message a complete demo session holds.
+pub const SESSION_KINDS: [MessageKind; 6] = [
+    MessageKind::Observation,
+    MessageKind::Complaint,
+    MessageKind::Target,
+    MessageKind::Body,
+    MessageKind::Anatomy,
+    MessageKind::ProbeInit,
+];

@@ -1,0 +1,84 @@
+//! The demo chain end to end on one in-process Zenoh peer: complaints become targets,
+//! anatomy and probe poses, outcomes come back, and everything lands in one MCAP file.
+//! Different complaints give different targets: the demo is not a script of answers.
+
+use std::time::Duration;
+
+use same_agents::demo;
+use same_agents::runtime::{Bus, Mode, ZenohArgs};
+use same_cloud::db::Database;
+use same_cloud::ground::Grounder;
+use same_recordings::RecordingReader;
+use same_schemas::{AnyMessage, MessageKind, OrganKey};
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn different_complaints_give_different_targets_and_a_full_recording() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    // The BM25 retriever keeps this test fast and model-free; `same demo` uses MiniLM.
+    let grounder = Grounder::lexical(
+        Database::committed()
+            .expect("committed db")
+            .units()
+            .to_vec(),
+    );
+    let session = ZenohArgs::loopback(Mode::Peer, &[], &[])
+        .open()
+        .await
+        .expect("session");
+    let bus = Bus::new(session, same_agents::producer("same-demo-test"));
+    let complaints = [demo::COMPLAINTS[0], demo::COMPLAINTS[1]];
+    let report = demo::run(
+        &bus,
+        grounder,
+        Vec::new(),
+        &complaints,
+        dir.path().to_path_buf(),
+        Duration::from_secs(120),
+    )
+    .await
+    .expect("demo runs");
+
+    let organs: Vec<OrganKey> = report
+        .messages
+        .iter()
+        .filter_map(|m| match m {
+            AnyMessage::Target(t) => Some(t.primary.organ),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(organs.len(), 2);
+    assert_ne!(
+        organs[0], organs[1],
+        "two different complaints, two different targets"
+    );
+    let probes: Vec<_> = report
+        .messages
+        .iter()
+        .filter_map(|m| match m {
+            AnyMessage::ProbeInit(p) => Some(p),
+            _ => None,
+        })
+        .collect();
+    assert!(!probes.is_empty(), "at least one probe initialization");
+    for p in &probes {
+        assert!(p.synthetic, "the demo body is synthetic and says so");
+        assert!(organs.contains(&p.organ));
+    }
+
+    assert_eq!(report.recording.files.len(), 1);
+    let reader = RecordingReader::open(&report.recording.files[0]).expect("a valid MCAP file");
+    let kinds: Vec<MessageKind> = reader
+        .messages()
+        .expect("messages")
+        .iter()
+        .filter_map(|m| m.kind())
+        .collect();
+    for kind in demo::SESSION_KINDS.iter().chain([&MessageKind::Outcome]) {
+        assert!(kinds.contains(kind), "the recording holds a {kind}");
+    }
+    let text = demo::summary(&report);
+    assert!(
+        text.contains("CSG:") && text.contains("ATI") && text.contains("synthetic"),
+        "{text}"
+    );
+}
