@@ -16,7 +16,7 @@ pub fn ground(
     grounder: &Grounder,
     assets: &[AssetRef],
     complaint: &Complaint,
-) -> Result<GroundedTarget, ErrorReport> {
+) -> Result<GroundedTarget, Box<ErrorReport>> {
     let started = std::time::Instant::now();
     let envelope = bus
         .envelope(
@@ -43,7 +43,7 @@ pub fn ground(
                 low_confidence: g.low_confidence,
             })
         }
-        Err(e) => Err(ErrorReport {
+        Err(e) => Err(Box::new(ErrorReport {
             schema_version: SCHEMA_VERSION,
             envelope,
             cause: ErrorCause::Stage,
@@ -52,7 +52,7 @@ pub fn ground(
             field: Some("text".into()),
             stage: Some("csg".into()),
             text: e.to_string(),
-        }),
+        })),
     }
 }
 
@@ -77,7 +77,7 @@ pub async fn run(
             tokio::task::spawn_blocking(move || ground(&b, &g, &a, &received.message)).await?;
         match result {
             Ok(target) => bus.publish(&target).await.map(|_| ())?,
-            Err(report) => bus.publish(&report).await.map(|_| ())?,
+            Err(report) => bus.publish(report.as_ref()).await.map(|_| ())?,
         }
     }
     Ok(())
