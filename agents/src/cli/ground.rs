@@ -48,16 +48,21 @@ pub enum Method {
     Lexical,
 }
 
-fn grounder(args: &Args) -> anyhow::Result<Grounder> {
-    let db = match &args.db {
+/// The grounder of a method, over the committed database or `db`.
+pub fn load_grounder(
+    method: Method,
+    db: Option<&PathBuf>,
+    models_dir: Option<PathBuf>,
+) -> anyhow::Result<Grounder> {
+    let db = match db {
         Some(path) => Database::load(path)?,
         None => Database::committed()?,
     };
     let units = db.units().to_vec();
-    Ok(match args.method {
+    Ok(match method {
         Method::Lexical => Grounder::lexical(units),
         Method::Dense => {
-            let dir = args.models_dir.clone().unwrap_or_else(models::default_dir);
+            let dir = models_dir.unwrap_or_else(models::default_dir);
             anyhow::ensure!(
                 models::missing(&dir).iter().all(|m| *m != "minilm"),
                 "the MiniLM model is missing from {}: run `same models fetch`",
@@ -70,7 +75,7 @@ fn grounder(args: &Args) -> anyhow::Result<Grounder> {
 }
 
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
-    let grounder = grounder(args)?;
+    let grounder = load_grounder(args.method, args.db.as_ref(), args.models_dir.clone())?;
     if let (Some(input), Some(out)) = (&args.input, &args.out) {
         let reader = BufReader::new(
             File::open(input).with_context(|| format!("opening {}", input.display()))?,

@@ -1,5 +1,6 @@
 //! The `same` command line: `same <verb>`.
 
+mod agents;
 mod build;
 mod demo;
 mod ground;
@@ -32,6 +33,10 @@ pub struct Cli {
 /// The verbs.
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// Run the cloud agent: complaints in, grounded targets out (CSG).
+    Cloud(agents::CloudArgs),
+    /// Run the edge agent of one bed: observations and targets in, anatomy and probe poses out.
+    Edge(agents::EdgeArgs),
     /// Run the whole chain in one process (triage, cloud, edge, robot, recorder) and record it.
     Demo(demo::Args),
     /// Run an in-process Zenoh router.
@@ -85,6 +90,8 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     runtime.block_on(async move {
         match cli.command {
             Command::Demo(args) => demo::run(args).await,
+            Command::Cloud(args) => agents::run_cloud(&cli.zenoh, args).await,
+            Command::Edge(args) => agents::run_edge(&cli.zenoh, args).await,
             Command::Router(args) => router::run(&cli.zenoh, args).await,
             Command::Watch(args) => watch::run(&cli.zenoh, args).await,
             Command::Publish(args) => publish::run(&cli.zenoh, args).await,
