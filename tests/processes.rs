@@ -59,7 +59,7 @@ async fn a_complaint_becomes_a_probe_initialization_across_processes() {
         "--method",
         "lexical",
     ]);
-    let bus = open(Mode::Peer, &[ep.clone()], &[]).await;
+    let bus = open(Mode::Peer, std::slice::from_ref(&ep), &[]).await;
     let probes = bus
         .subscribe::<ProbeInitialization>(&KeyFilter::kind(MessageKind::ProbeInit))
         .await
