@@ -4,7 +4,10 @@
 //! Needs the fetched models (`bash deploy/fetch-models.sh`): `$SAME_MODELS_DIR/minilm`, else
 //! `~/.cache/same/models/minilm`; skipped with a message when they are absent.
 
-use std::path::{Path, PathBuf};
+mod common;
+use common::model_dir;
+
+use std::path::Path;
 
 use same_cloud::db::{DEFAULT_DB_PATH, Database, Unit};
 use same_cloud::embed::MiniLm;
@@ -17,16 +20,6 @@ use same_schemas::Validate;
 /// Every `STRIDE`-th unit of the database: about 400 units, embedded in a few seconds.
 const STRIDE: usize = 40;
 
-fn model_dir() -> Option<PathBuf> {
-    let root = std::env::var_os("SAME_MODELS_DIR")
-        .map(PathBuf::from)
-        .or_else(|| {
-            std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cache/same/models"))
-        })?;
-    let dir = root.join("minilm");
-    dir.join("model.safetensors").is_file().then_some(dir)
-}
-
 fn units() -> Vec<Unit> {
     let db = Database::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join(DEFAULT_DB_PATH))
         .expect("committed database");
@@ -35,10 +28,7 @@ fn units() -> Vec<Unit> {
 
 #[test]
 fn dense_grounding_on_the_real_model() {
-    let Some(dir) = model_dir() else {
-        eprintln!("SKIPPED: no MiniLM model in $SAME_MODELS_DIR (run deploy/fetch-models.sh)");
-        return;
-    };
+    let Some(dir) = model_dir() else { return };
     let cache = tempfile::tempdir().expect("tempdir");
     let location = CacheLocation::Dir(cache.path().to_owned());
     let units = units();

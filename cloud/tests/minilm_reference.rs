@@ -4,7 +4,10 @@
 //! Needs the fetched models (`bash deploy/fetch-models.sh`): `$SAME_MODELS_DIR/minilm`, else
 //! `~/.cache/same/models/minilm`; skipped with a message when they are absent.
 
-use std::path::{Path, PathBuf};
+mod common;
+use common::model_dir;
+
+use std::path::Path;
 
 use same_cloud::embed::MiniLm;
 use serde::Deserialize;
@@ -22,22 +25,9 @@ struct Sentence {
     vector: Vec<f32>,
 }
 
-fn model_dir() -> Option<PathBuf> {
-    let root = std::env::var_os("SAME_MODELS_DIR")
-        .map(PathBuf::from)
-        .or_else(|| {
-            std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cache/same/models"))
-        })?;
-    let dir = root.join("minilm");
-    dir.join("model.safetensors").is_file().then_some(dir)
-}
-
 #[test]
 fn vectors_match_the_numpy_reference() {
-    let Some(dir) = model_dir() else {
-        eprintln!("SKIPPED: no MiniLM model in $SAME_MODELS_DIR (run deploy/fetch-models.sh)");
-        return;
-    };
+    let Some(dir) = model_dir() else { return };
     let reference: Reference = serde_json::from_str(
         &std::fs::read_to_string(
             Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/minilm_reference.json"),
