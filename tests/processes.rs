@@ -9,9 +9,10 @@ use std::time::Duration;
 
 use same_agents::demo;
 use same_agents::runtime::Mode;
+use same_agents::runtime::liveliness::Presence;
 use same_edge::body::BodyModel;
 use same_schemas::{
-    AgentId, Complaint, ComplaintId, KeyFilter, MessageKind, ProbeInitialization, Route,
+    AgentId, AgentRole, Complaint, ComplaintId, KeyFilter, MessageKind, ProbeInitialization, Route,
     SCHEMA_VERSION, Sender, SenderRole,
 };
 use support::{endpoint, free_port, open};
@@ -64,8 +65,18 @@ async fn a_complaint_becomes_a_probe_initialization_across_processes() {
         .subscribe::<ProbeInitialization>(&KeyFilter::kind(MessageKind::ProbeInit))
         .await
         .expect("subscribe");
-    // Give both agents time to start and their subscriptions time to propagate.
-    tokio::time::sleep(Duration::from_secs(3)).await;
+    // Wait until both agents are up (their liveliness tokens), then give their subscriptions
+    // a moment to propagate.
+    for role in [AgentRole::Cloud, AgentRole::Edge] {
+        let presence = Presence::watch(bus.session(), role)
+            .await
+            .expect("watch liveliness");
+        assert!(
+            support::eventually(Duration::from_secs(60), || presence.any()).await,
+            "the {role:?} agent came up"
+        );
+    }
+    tokio::time::sleep(Duration::from_secs(1)).await;
 
     let route = Route {
         site: "site-p".parse().expect("id"),

@@ -56,16 +56,18 @@ pub fn ground(
     }
 }
 
-/// Serves complaints until `stop` resolves.
+/// Serves complaints until `stop` resolves; `ready` is called once it is subscribed.
 pub async fn run(
     bus: Bus,
     grounder: Arc<Grounder>,
     assets: Vec<AssetRef>,
+    ready: impl FnOnce(),
     stop: impl std::future::Future<Output = ()>,
 ) -> anyhow::Result<()> {
     let complaints = bus
         .subscribe::<Complaint>(&KeyFilter::kind(MessageKind::Complaint))
         .await?;
+    ready();
     tokio::pin!(stop);
     loop {
         let received = tokio::select! {

@@ -166,10 +166,15 @@ pub async fn run(
     let recording =
         tokio::spawn(async move { recorder::run(&rec_bus, &recorder_config, rec_stop).await });
     let stages = Arc::new(EdgeStages::committed()?);
+    let (cloud_ready, cloud_up) = tokio::sync::oneshot::channel::<()>();
+    let (edge_ready, edge_up) = tokio::sync::oneshot::channel::<()>();
     let cloud = tokio::spawn(cloud_agent::run(
         bus.clone(),
         Arc::new(grounder),
         db_assets,
+        move || {
+            let _ = cloud_ready.send(());
+        },
         stop(&stop_tx),
     ));
     let edge = tokio::spawn(edge_agent::run(
@@ -177,9 +182,19 @@ pub async fn run(
         stages.clone(),
         route.site.clone(),
         route.bed.clone(),
+        move || {
+            let _ = edge_ready.send(());
+        },
         stop(&stop_tx),
     ));
-    tokio::time::sleep(Duration::from_millis(300)).await;
+    // Publish only once both agents are subscribed (and the recorder has had a moment).
+    cloud_up
+        .await
+        .map_err(|_| anyhow::anyhow!("the cloud agent stopped before it was ready"))?;
+    edge_up
+        .await
+        .map_err(|_| anyhow::anyhow!("the edge agent stopped before it was ready"))?;
+    tokio::time::sleep(Duration::from_millis(200)).await;
 
     let model = BodyModel::committed()?;
     let observation = synthetic_observation(&model, bus.envelope(route.clone(), []))?;

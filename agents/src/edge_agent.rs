@@ -13,12 +13,13 @@ use same_schemas::{
 use crate::edge_stages::EdgeStages;
 use crate::runtime::Bus;
 
-/// Serves the bed `site`/`bed` until `stop` resolves.
+/// Serves the bed `site`/`bed` until `stop` resolves; `ready` is called once it is subscribed.
 pub async fn run(
     bus: Bus,
     stages: Arc<EdgeStages>,
     site: SiteId,
     bed: BedId,
+    ready: impl FnOnce(),
     stop: impl std::future::Future<Output = ()>,
 ) -> anyhow::Result<()> {
     let bed_filter = KeyFilter::bed(site, bed);
@@ -30,6 +31,7 @@ pub async fn run(
     let targets = bus
         .subscribe_with_history::<GroundedTarget>(&bed_filter.of_kind(MessageKind::Target))
         .await?;
+    ready();
     let mut latest: BTreeMap<SessionId, BodyObservation> = BTreeMap::new();
     let mut pending: BTreeMap<SessionId, GroundedTarget> = BTreeMap::new();
     tokio::pin!(stop);

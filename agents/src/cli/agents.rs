@@ -47,7 +47,14 @@ pub async fn run_cloud(zenoh: &ZenohArgs, args: CloudArgs) -> anyhow::Result<Exi
     let agent = args.agent_id.unwrap_or_else(AgentId::random);
     let _token = liveliness::declare(&session, AgentRole::Cloud, &agent).await?;
     tracing::info!(%agent, "cloud agent up");
-    cloud_agent::run(bus, Arc::new(grounder), Vec::new(), shutdown::signal()).await?;
+    cloud_agent::run(
+        bus,
+        Arc::new(grounder),
+        Vec::new(),
+        || tracing::info!("cloud agent ready"),
+        shutdown::signal(),
+    )
+    .await?;
     session
         .close()
         .await
@@ -65,7 +72,15 @@ pub async fn run_edge(zenoh: &ZenohArgs, args: EdgeArgs) -> anyhow::Result<ExitC
     };
     let _token = liveliness::declare(&session, AgentRole::Edge, &agent).await?;
     tracing::info!(%agent, site = %args.site, bed = %args.bed, "edge agent up");
-    edge_agent::run(bus, stages, args.site, args.bed, shutdown::signal()).await?;
+    edge_agent::run(
+        bus,
+        stages,
+        args.site,
+        args.bed,
+        || tracing::info!("edge agent ready"),
+        shutdown::signal(),
+    )
+    .await?;
     session
         .close()
         .await
