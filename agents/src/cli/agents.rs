@@ -55,10 +55,7 @@ pub async fn run_cloud(zenoh: &ZenohArgs, args: CloudArgs) -> anyhow::Result<Exi
         shutdown::signal(),
     )
     .await?;
-    session
-        .close()
-        .await
-        .map_err(|e| anyhow::anyhow!("closing the session: {e}"))?;
+    crate::runtime::close(session).await?;
     Ok(ExitCode::SUCCESS)
 }
 
@@ -81,9 +78,6 @@ pub async fn run_edge(zenoh: &ZenohArgs, args: EdgeArgs) -> anyhow::Result<ExitC
         shutdown::signal(),
     )
     .await?;
-    session
-        .close()
-        .await
-        .map_err(|e| anyhow::anyhow!("closing the session: {e}"))?;
+    crate::runtime::close(session).await?;
     Ok(ExitCode::SUCCESS)
 }

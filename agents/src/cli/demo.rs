@@ -5,7 +5,6 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use same_cloud::db::Database;
-use same_schemas::{AssetKind, AssetRef};
 
 use crate::demo;
 use crate::models;
@@ -33,12 +32,7 @@ pub struct Args {
 
 pub async fn run(args: Args) -> anyhow::Result<ExitCode> {
     let db = Database::committed()?;
-    let db_asset = AssetRef {
-        kind: AssetKind::SemanticDb,
-        name: "semantic_db".into(),
-        version: "1".into(),
-        sha256: same_schemas_sha256(&db.to_bytes()?),
-    };
+    let db_asset = super::ground::db_asset(&db)?;
     if args.method == super::ground::Method::Dense {
         let dir = args.models_dir.clone().unwrap_or_else(models::default_dir);
         if !models::missing(&dir).is_empty() {
@@ -68,14 +62,6 @@ pub async fn run(args: Args) -> anyhow::Result<ExitCode> {
     )
     .await?;
     print!("{}", demo::summary(&report));
-    session
-        .close()
-        .await
-        .map_err(|e| anyhow::anyhow!("closing the session: {e}"))?;
+    crate::runtime::close(session).await?;
     Ok(ExitCode::SUCCESS)
-}
-
-fn same_schemas_sha256(bytes: &[u8]) -> String {
-    use sha2::Digest as _;
-    hex::encode(sha2::Sha256::digest(bytes))
 }

@@ -126,3 +126,14 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     }
     Ok(ExitCode::SUCCESS)
 }
+
+/// The committed semantic database as an asset reference (its content hash), for envelopes.
+pub fn db_asset(db: &Database) -> anyhow::Result<same_schemas::AssetRef> {
+    use sha2::Digest as _;
+    Ok(same_schemas::AssetRef {
+        kind: same_schemas::AssetKind::SemanticDb,
+        name: "semantic_db".into(),
+        version: "1".into(),
+        sha256: hex::encode(sha2::Sha256::digest(db.to_bytes()?)),
+    })
+}

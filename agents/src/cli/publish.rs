@@ -101,9 +101,6 @@ pub async fn run(zenoh: &ZenohArgs, args: Args) -> anyhow::Result<ExitCode> {
         message.envelope().message_id
     );
     drop(publisher);
-    session
-        .close()
-        .await
-        .map_err(|e| anyhow::anyhow!("closing the session: {e}"))?;
+    crate::runtime::close(session).await?;
     Ok(ExitCode::SUCCESS)
 }

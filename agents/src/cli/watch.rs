@@ -50,9 +50,6 @@ pub async fn run(zenoh: &ZenohArgs, args: Args) -> anyhow::Result<ExitCode> {
             }
         }
     }
-    session
-        .close()
-        .await
-        .map_err(|e| anyhow::anyhow!("closing the session: {e}"))?;
+    crate::runtime::close(session).await?;
     Ok(ExitCode::SUCCESS)
 }

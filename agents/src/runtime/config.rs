@@ -106,3 +106,11 @@ impl ZenohArgs {
             .map_err(|e| anyhow::anyhow!("opening the Zenoh session: {e}"))
     }
 }
+
+/// Closes a session, flushing what it still holds.
+pub async fn close(session: zenoh::Session) -> anyhow::Result<()> {
+    session
+        .close()
+        .await
+        .map_err(|e| anyhow::anyhow!("closing the Zenoh session: {e}"))
+}

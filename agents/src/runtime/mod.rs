@@ -8,4 +8,4 @@ pub mod logging;
 pub mod shutdown;
 
 pub use bus::{Bus, BusError, Received, TypedSubscriber};
-pub use config::{Mode, ZenohArgs};
+pub use config::{Mode, ZenohArgs, close};
