@@ -41,7 +41,7 @@ pub struct EdgeArgs {
 }
 
 pub async fn run_cloud(zenoh: &ZenohArgs, args: CloudArgs) -> anyhow::Result<ExitCode> {
-    let grounder = ground::load_grounder(args.method, None, args.models_dir.clone())?;
+    let loaded = ground::load_grounder(args.method, None, args.models_dir.clone())?;
     let session = zenoh.open().await?;
     let bus = Bus::new(session.clone(), crate::producer("same-cloud"));
     let agent = args.agent_id.unwrap_or_else(AgentId::random);
@@ -49,8 +49,8 @@ pub async fn run_cloud(zenoh: &ZenohArgs, args: CloudArgs) -> anyhow::Result<Exi
     tracing::info!(%agent, "cloud agent up");
     cloud_agent::run(
         bus,
-        Arc::new(grounder),
-        Vec::new(),
+        Arc::new(loaded.grounder),
+        loaded.assets,
         || tracing::info!("cloud agent ready"),
         shutdown::signal(),
     )

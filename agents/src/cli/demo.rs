@@ -4,8 +4,6 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
 
-use same_cloud::db::Database;
-
 use crate::demo;
 use crate::models;
 use crate::runtime::{Bus, Mode, ZenohArgs};
@@ -31,8 +29,6 @@ pub struct Args {
 }
 
 pub async fn run(args: Args) -> anyhow::Result<ExitCode> {
-    let db = Database::committed()?;
-    let db_asset = super::ground::db_asset(&db)?;
     if args.method == super::ground::Method::Dense {
         let dir = args.models_dir.clone().unwrap_or_else(models::default_dir);
         if !models::missing(&dir).is_empty() {
@@ -44,7 +40,7 @@ pub async fn run(args: Args) -> anyhow::Result<ExitCode> {
         }
         eprintln!("loading MiniLM; the first run embeds the semantic database once (cached)");
     }
-    let grounder = super::ground::load_grounder(args.method, None, args.models_dir.clone())?;
+    let loaded = super::ground::load_grounder(args.method, None, args.models_dir.clone())?;
     let session = ZenohArgs::loopback(Mode::Peer, &[], &[]).open().await?;
     let bus = Bus::new(session.clone(), crate::producer("same-demo"));
     let complaints: Vec<&str> = if args.complaints.is_empty() {
@@ -54,8 +50,8 @@ pub async fn run(args: Args) -> anyhow::Result<ExitCode> {
     };
     let report = demo::run(
         &bus,
-        grounder,
-        vec![db_asset],
+        loaded.grounder,
+        loaded.assets,
         &complaints,
         args.out,
         Duration::from_secs(args.timeout_s),

@@ -49,17 +49,24 @@ pub enum Method {
 }
 
 /// The grounder of a method, over the committed database or `db`.
+/// A grounder and the assets it was built from, for the envelopes of what it publishes.
+pub struct LoadedGrounder {
+    pub grounder: Grounder,
+    pub assets: Vec<same_schemas::AssetRef>,
+}
+
 pub fn load_grounder(
     method: Method,
     db: Option<&PathBuf>,
     models_dir: Option<PathBuf>,
-) -> anyhow::Result<Grounder> {
+) -> anyhow::Result<LoadedGrounder> {
     let db = match db {
         Some(path) => Database::load(path)?,
         None => Database::committed()?,
     };
+    let assets = vec![db_asset(&db)?];
     let units = db.units().to_vec();
-    Ok(match method {
+    let grounder = match method {
         Method::Lexical => Grounder::lexical(units),
         Method::Dense => {
             let dir = models_dir.unwrap_or_else(models::default_dir);
@@ -71,11 +78,12 @@ pub fn load_grounder(
             let embedder = MiniLm::load(&dir.join("minilm"))?;
             Grounder::dense(units, embedder, &CacheLocation::Default)?
         }
-    })
+    };
+    Ok(LoadedGrounder { grounder, assets })
 }
 
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
-    let grounder = load_grounder(args.method, args.db.as_ref(), args.models_dir.clone())?;
+    let grounder = load_grounder(args.method, args.db.as_ref(), args.models_dir.clone())?.grounder;
     if let (Some(input), Some(out)) = (&args.input, &args.out) {
         let reader = BufReader::new(
             File::open(input).with_context(|| format!("opening {}", input.display()))?,
@@ -127,13 +135,12 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// The committed semantic database as an asset reference (its content hash), for envelopes.
-pub fn db_asset(db: &Database) -> anyhow::Result<same_schemas::AssetRef> {
-    use sha2::Digest as _;
+/// The semantic database as an asset reference (its file's content hash), for envelopes.
+fn db_asset(db: &Database) -> anyhow::Result<same_schemas::AssetRef> {
     Ok(same_schemas::AssetRef {
         kind: same_schemas::AssetKind::SemanticDb,
         name: "semantic_db".into(),
         version: "1".into(),
-        sha256: hex::encode(sha2::Sha256::digest(db.to_bytes()?)),
+        sha256: db.digest()?.sha256,
     })
 }

@@ -61,10 +61,23 @@ impl FileDigest {
 }
 
 /// The semantic prior database: validated units, sorted by organ, symptom and id.
-#[derive(Debug, Clone, PartialEq, Eq, Default)]
+///
+/// Two databases are equal when their units are; where the database was read from
+/// (its file digest) is not part of its value.
+#[derive(Debug, Clone, Default)]
 pub struct Database {
     units: Vec<Unit>,
+    /// The digest of the compressed file this database was read from, if it was read.
+    origin: Option<FileDigest>,
 }
+
+impl PartialEq for Database {
+    fn eq(&self, other: &Self) -> bool {
+        self.units == other.units
+    }
+}
+
+impl Eq for Database {}
 
 impl Database {
     /// A database of `units`, sorted into file order.
@@ -77,7 +90,19 @@ impl Database {
                 &b.id,
             ))
         });
-        Self { units }
+        Self {
+            units,
+            origin: None,
+        }
+    }
+
+    /// The digest of the database file: the one it was read from, or, for a database
+    /// built in memory, that of the bytes [`Database::write`] would write.
+    pub fn digest(&self) -> Result<FileDigest, StoreError> {
+        match &self.origin {
+            Some(d) => Ok(d.clone()),
+            None => Ok(FileDigest::of(&self.to_bytes()?)),
+        }
     }
 
     /// The units, in file order.
@@ -124,19 +149,25 @@ impl Database {
             path: path.to_owned(),
             source,
         };
-        let file = fs::File::open(path).map_err(io)?;
-        Self::read(zstd::Decoder::new(file).map_err(io)?, path)
+        let bytes = fs::read(path).map_err(io)?;
+        Self::read_compressed(&bytes, path)
     }
 
     /// The committed database, compiled into the binary: run time needs no file.
     pub fn committed() -> Result<Self, StoreError> {
         const BYTES: &[u8] = include_bytes!("../../assets/semantic_db_v1.jsonl.zst");
-        let origin = Path::new(super::DEFAULT_DB_PATH);
-        let decoder = zstd::Decoder::new(BYTES).map_err(|source| StoreError::Io {
-            path: origin.to_owned(),
+        Self::read_compressed(BYTES, Path::new(super::DEFAULT_DB_PATH))
+    }
+
+    /// Reads the compressed file content; `path` names the origin in errors.
+    fn read_compressed(bytes: &[u8], path: &Path) -> Result<Self, StoreError> {
+        let decoder = zstd::Decoder::new(bytes).map_err(|source| StoreError::Io {
+            path: path.to_owned(),
             source,
         })?;
-        Self::read(decoder, origin)
+        let mut db = Self::read(decoder, path)?;
+        db.origin = Some(FileDigest::of(bytes));
+        Ok(db)
     }
 
     /// Reads the decompressed file content; `path` names the origin in errors.
@@ -179,7 +210,10 @@ impl Database {
                 units.len()
             )));
         }
-        Ok(Self { units })
+        Ok(Self {
+            units,
+            origin: None,
+        })
     }
 }
 
