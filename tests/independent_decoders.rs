@@ -1,11 +1,16 @@
 //! SAMe's wire formats read back by independent implementations: ROS 2 CDR by the Python
-//! `rosbags` package, MCAP by the Python `mcap` package, both from the venv that `.ci/run`
-//! makes (`SAME_PYTHON`). In CI the venv is required; elsewhere the test says it is skipped.
+//! `rosbags` package, MCAP by the Python `mcap` package, and the Foxglove scene messages of a
+//! demo recording checked against Foxglove's published JSON Schemas
+//! (`recordings/tests/data/foxglove/`) by the Python `jsonschema` package, all from the venv
+//! that `.ci/run` makes (`SAME_PYTHON`). In CI the venv is required; elsewhere the test says
+//! it is skipped.
+
+mod demo_session;
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use same_recordings::{RecordingMetadata, RecordingWriter, WriterOptions};
+use same_recordings::{RecordingMetadata, RecordingReader, RecordingWriter, WriterOptions};
 use same_schemas::cdr::{self, Header, PoseArray, Time};
 use same_schemas::{MessageKey, examples};
 
@@ -125,5 +130,54 @@ fn the_mcap_package_reads_our_recording() {
             .as_array()
             .expect("metadata")
             .contains(&serde_json::json!("same.recording"))
+    );
+}
+
+#[test]
+fn a_demo_recording_reads_back_and_its_scenes_validate_against_the_foxglove_schemas() {
+    let Some(python) = python() else { return };
+    let dir = tempfile::tempdir().expect("tempdir");
+    let file = demo_session::recording(dir.path());
+    let ours = RecordingReader::open(&file).expect("recording").summary();
+
+    let v = run_script(&python, "mcap_summary.py", &[file.as_os_str()]);
+    assert_eq!(v["messages"].as_u64(), Some(ours.messages));
+    let schemas = v["schemas"].as_array().expect("schemas");
+    for name in ["foxglove.SceneUpdate", "foxglove.FrameTransform"] {
+        assert!(
+            schemas.contains(&serde_json::json!([name, "jsonschema"])),
+            "{name} channel: {schemas:?}"
+        );
+    }
+
+    let published = Path::new(env!("CARGO_MANIFEST_DIR")).join("../recordings/tests/data/foxglove");
+    let v = run_script(
+        &python,
+        "foxglove_validate.py",
+        &[file.as_os_str(), published.as_os_str()],
+    );
+    assert_eq!(v["errors"], serde_json::json!([]), "{v}");
+    let scenes = v["validated"]["foxglove.SceneUpdate"].as_u64().unwrap_or(0);
+    let transforms = v["validated"]["foxglove.FrameTransform"]
+        .as_u64()
+        .unwrap_or(0);
+    // Per target: the anatomy's frame transform; a scene of the skin, the organs (once: the
+    // same geometry is not sent again) and the probe targets.
+    assert_eq!(transforms, 2, "{v}");
+    assert!(scenes >= 3, "{v}");
+
+    // Small: the meshes are decimated.
+    let largest = RecordingReader::open(&file)
+        .expect("recording")
+        .messages()
+        .expect("messages")
+        .iter()
+        .filter(|m| m.topic == same_recordings::scene::SCENE_TOPIC)
+        .map(|m| m.payload.len())
+        .max()
+        .expect("scene messages");
+    assert!(
+        largest < 1024 * 1024,
+        "largest scene message {largest} bytes"
     );
 }

@@ -1,113 +1,390 @@
-//! The agents as separate processes over loopback Zenoh: `same edge` and `same cloud` (the
-//! real binary), with a test client playing triage. A complaint becomes a probe
-//! initialization.
+//! The agents as separate processes of the real `same` binary over loopback Zenoh, around a
+//! `same router`: triage to robot, a cloud agent that restarts, a robot that starts late,
+//! and a flood of complaints across many beds.
 
 mod support;
 
-use std::process::{Child, Command, Stdio};
+use std::collections::{BTreeMap, BTreeSet};
 use std::time::Duration;
 
 use same_agents::demo;
-use same_agents::runtime::Mode;
+use same_agents::edge_agent::{self, EdgeAgent, EdgeConfig};
+use same_agents::edge_stages::EdgeStages;
 use same_agents::runtime::liveliness::Presence;
+use same_agents::runtime::{Bus, Mode};
 use same_edge::body::BodyModel;
 use same_schemas::{
-    AgentId, AgentRole, Complaint, ComplaintId, KeyFilter, MessageKind, ProbeInitialization, Route,
-    SCHEMA_VERSION, Sender, SenderRole,
+    AgentId, AgentRole, AnyMessage, Complaint, ComplaintId, ErrorCause, KeyFilter, MessageKind,
+    ProbeInitialization, Route, SCHEMA_VERSION, Sender, SenderRole,
 };
-use support::{endpoint, free_port, open};
+use support::{Running, endpoint, free_port, open, spawn, spawn_piped};
 
-struct Killed(Child);
+/// A router and the client flags that reach it.
+struct Net {
+    _router: Running,
+    ep: String,
+}
 
-impl Drop for Killed {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
+impl Net {
+    fn up() -> Self {
+        let ep = endpoint(free_port());
+        let router = spawn(&["--loopback", "--listen", &ep, "router"]);
+        std::thread::sleep(Duration::from_millis(300));
+        Self {
+            _router: router,
+            ep,
+        }
+    }
+
+    /// `same` arguments for a client of this router, then `verb`.
+    fn args<'a>(&'a self, verb: &[&'a str]) -> Vec<&'a str> {
+        let mut a = vec!["--mode", "client", "--no-multicast", "--connect", &self.ep];
+        a.extend_from_slice(verb);
+        a
+    }
+
+    async fn client(&self) -> Bus {
+        open(Mode::Client, std::slice::from_ref(&self.ep), &[]).await
     }
 }
 
-fn spawn(args: &[&str]) -> Killed {
-    Killed(
-        Command::new(env!("CARGO_BIN_EXE_same"))
-            .args(args)
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .expect("spawn same"),
-    )
+fn route(site: &str, bed: &str, session: &str) -> Route {
+    Route {
+        site: site.parse().expect("id"),
+        bed: bed.parse().expect("id"),
+        session: session.parse().expect("id"),
+    }
 }
 
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn a_complaint_becomes_a_probe_initialization_across_processes() {
-    let port = free_port();
-    let ep = endpoint(port);
-    let _edge = spawn(&[
-        "--loopback",
-        "--listen",
-        &ep,
-        "edge",
-        "--site",
-        "site-p",
-        "--bed",
-        "bed-9",
-    ]);
-    std::thread::sleep(Duration::from_millis(300));
-    let _cloud = spawn(&[
-        "--loopback",
-        "--connect",
-        &ep,
-        "cloud",
-        "--method",
-        "lexical",
-    ]);
-    let bus = open(Mode::Peer, std::slice::from_ref(&ep), &[]).await;
-    let probes = bus
-        .subscribe::<ProbeInitialization>(&KeyFilter::kind(MessageKind::ProbeInit))
+async fn wait_for(bus: &Bus, role: AgentRole, alive: bool) {
+    let presence = Presence::watch(bus.session(), role)
         .await
-        .expect("subscribe");
-    // Wait until both agents are up (their liveliness tokens), then give their subscriptions
-    // a moment to propagate.
-    for role in [AgentRole::Cloud, AgentRole::Edge] {
-        let presence = Presence::watch(bus.session(), role)
-            .await
-            .expect("watch liveliness");
-        assert!(
-            support::eventually(Duration::from_secs(60), || presence.any()).await,
-            "the {role:?} agent came up"
-        );
-    }
-    tokio::time::sleep(Duration::from_secs(1)).await;
+        .expect("watch liveliness");
+    assert!(
+        support::eventually(Duration::from_secs(60), || presence.any() == alive).await,
+        "the {role:?} agent is {}",
+        if alive { "up" } else { "down" }
+    );
+}
 
-    let route = Route {
-        site: "site-p".parse().expect("id"),
-        bed: "bed-9".parse().expect("id"),
-        session: "s-proc".parse().expect("id"),
-    };
+/// Publishes a synthetic observation (body model, skin mesh included) for `route`.
+async fn publish_observation(bus: &Bus, route: &Route) {
     let model = BodyModel::committed().expect("body model");
     let observation =
         demo::synthetic_observation(&model, bus.envelope(route.clone(), [])).expect("observation");
     bus.publish(&observation)
         .await
         .expect("publish observation");
-    let complaint = Complaint {
+}
+
+fn complaint(bus: &Bus, route: &Route, text: &str) -> Complaint {
+    Complaint {
         schema_version: SCHEMA_VERSION,
         envelope: bus.envelope(route.clone(), []),
-        complaint_id: ComplaintId::new("c-proc").expect("id"),
-        text: demo::COMPLAINTS[0].to_owned(),
+        complaint_id: ComplaintId::random(),
+        text: text.to_owned(),
         language: "en".into(),
         sender: Sender {
             role: SenderRole::Triage,
             id: AgentId::new("triage-test").expect("id"),
         },
-    };
-    bus.publish(&complaint).await.expect("publish complaint");
+    }
+}
 
+fn json_lines(robot: &mut Running, n: usize) -> Vec<serde_json::Value> {
+    robot
+        .lines()
+        .take(n)
+        .map(|l| serde_json::from_str(&l.expect("robot output")).expect("a JSON line"))
+        .collect()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn triage_gets_a_probe_initialization_that_the_robot_executes() {
+    let net = Net::up();
+    let _edge = spawn(&net.args(&["edge", "--site", "site-p", "--bed", "bed-1"]));
+    let _cloud = spawn(&net.args(&["cloud", "--method", "lexical"]));
+    let mut robot = spawn_piped(&net.args(&[
+        "robot", "--site", "site-p", "--bed", "bed-1", "--count", "1", "--json", "--ros",
+    ]));
+    let bus = net.client().await;
+    for role in [AgentRole::Cloud, AgentRole::Edge, AgentRole::Robot] {
+        wait_for(&bus, role, true).await;
+    }
+    let outcomes = bus
+        .subscribe::<same_schemas::Outcome>(&KeyFilter::kind(MessageKind::Outcome))
+        .await
+        .expect("subscribe");
+    let ros = bus
+        .session()
+        .declare_subscriber("same/ros/site_p/bed_1/probe_poses")
+        .await
+        .expect("subscribe to the ROS key");
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    publish_observation(&bus, &route("site-p", "bed-1", "s-triage")).await;
+
+    let triage = tokio::task::spawn_blocking({
+        let args: Vec<String> = net
+            .args(&[
+                "triage",
+                demo::COMPLAINTS[0],
+                "--site",
+                "site-p",
+                "--bed",
+                "bed-1",
+                "--session",
+                "s-triage",
+                "--wait",
+                "60s",
+                "--json",
+            ])
+            .into_iter()
+            .map(str::to_owned)
+            .collect();
+        move || support::run(&args.iter().map(String::as_str).collect::<Vec<_>>())
+    })
+    .await
+    .expect("triage ran");
+    assert!(
+        triage.status.success(),
+        "same triage: {}",
+        String::from_utf8_lossy(&triage.stdout)
+    );
+    let answer: serde_json::Value = serde_json::from_slice(&triage.stdout).expect("triage JSON");
+    let probe_id = answer["probe_init"]["envelope"]["message_id"].clone();
+    assert_eq!(answer["target"]["primary"]["organ"], "liver");
+    assert!(probe_id.is_string());
+
+    let lines = tokio::task::spawn_blocking(move || json_lines(&mut robot, 1))
+        .await
+        .expect("robot output");
+    assert_eq!(lines[0]["executed"], true, "{}", lines[0]);
+    assert_eq!(lines[0]["probe_init"], probe_id);
+    let outcome = tokio::time::timeout(Duration::from_secs(10), outcomes.recv())
+        .await
+        .expect("an outcome")
+        .expect("subscriber open");
+    assert_eq!(
+        serde_json::json!(outcome.message.probe_init_message),
+        probe_id
+    );
+    let sample = tokio::time::timeout(Duration::from_secs(10), ros.recv_async())
+        .await
+        .expect("the ROS poses")
+        .expect("subscriber open");
+    let poses: same_schemas::cdr::PoseArray =
+        same_schemas::cdr::decode(&sample.payload().to_bytes()).expect("CDR PoseArray");
+    assert!(!poses.poses.is_empty());
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_restarted_cloud_agent_serves_the_next_complaint() {
+    let net = Net::up();
+    let _edge = spawn(&net.args(&["edge", "--site", "site-r", "--bed", "bed-1"]));
+    let cloud_args = net.args(&["cloud", "--method", "lexical", "--agent-id", "cloud-r"]);
+    let cloud = spawn(&cloud_args);
+    let bus = net.client().await;
+    wait_for(&bus, AgentRole::Edge, true).await;
+    wait_for(&bus, AgentRole::Cloud, true).await;
+    drop(cloud);
+    // The liveliness token goes with the process.
+    wait_for(&bus, AgentRole::Cloud, false).await;
+    let _cloud = spawn(&cloud_args);
+    wait_for(&bus, AgentRole::Cloud, true).await;
+    tokio::time::sleep(Duration::from_millis(500)).await;
+
+    let r = route("site-r", "bed-1", "s-restart");
+    let probes = bus
+        .subscribe::<ProbeInitialization>(&KeyFilter::kind(MessageKind::ProbeInit))
+        .await
+        .expect("subscribe");
+    publish_observation(&bus, &r).await;
+    bus.publish(&complaint(&bus, &r, demo::COMPLAINTS[1]))
+        .await
+        .expect("publish");
     let got = tokio::time::timeout(Duration::from_secs(60), probes.recv())
         .await
-        .expect("a probe initialization within a minute")
+        .expect("a probe initialization after the restart")
         .expect("subscriber open");
-    assert_eq!(got.key.session.as_str(), "s-proc");
-    assert!(!got.message.targets.is_empty());
-    assert!(got.message.targets.iter().all(|t| t.candidates.len() <= 3));
-    assert!(got.message.synthetic);
+    assert_eq!(got.key.session.as_str(), "s-restart");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_robot_that_starts_late_gets_the_latest_state() {
+    let net = Net::up();
+    let _edge = spawn(&net.args(&["edge", "--site", "site-l", "--bed", "bed-1"]));
+    let _cloud = spawn(&net.args(&["cloud", "--method", "lexical"]));
+    let bus = net.client().await;
+    wait_for(&bus, AgentRole::Edge, true).await;
+    wait_for(&bus, AgentRole::Cloud, true).await;
+    let probes = bus
+        .subscribe::<ProbeInitialization>(&KeyFilter::kind(MessageKind::ProbeInit))
+        .await
+        .expect("subscribe");
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    let r = route("site-l", "bed-1", "s-late");
+    publish_observation(&bus, &r).await;
+    bus.publish(&complaint(&bus, &r, demo::COMPLAINTS[0]))
+        .await
+        .expect("publish");
+    let published = tokio::time::timeout(Duration::from_secs(60), probes.recv())
+        .await
+        .expect("a probe initialization")
+        .expect("subscriber open");
+
+    // Only now does the robot start: it must still get that probe initialization.
+    let mut robot = spawn_piped(&net.args(&[
+        "robot", "--site", "site-l", "--bed", "bed-1", "--count", "1", "--json",
+    ]));
+    let lines = tokio::task::spawn_blocking(move || json_lines(&mut robot, 1))
+        .await
+        .expect("robot output");
+    assert_eq!(
+        lines[0]["probe_init"],
+        serde_json::json!(published.message.envelope.message_id)
+    );
+}
+
+/// 200 complaints at once across 20 beds, against a cloud agent with a 4-deep queue: every
+/// complaint gets a probe initialization or an explicit refusal (busy, or a stage error),
+/// none is lost, and the cloud agent's memory stays bounded.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_flood_of_complaints_is_answered_or_refused_never_lost() {
+    const BEDS: usize = 20;
+    const PER_BED: usize = 10;
+    let net = Net::up();
+    let cloud = spawn(&net.args(&["cloud", "--method", "lexical", "--queue", "4"]));
+    let bus = net.client().await;
+    wait_for(&bus, AgentRole::Cloud, true).await;
+    let rss_before = cloud.rss_bytes();
+
+    // The 20 edge agents run in this process, each on its own real Zenoh session.
+    let stages = std::sync::Arc::new(EdgeStages::committed().expect("stages"));
+    let (stop_tx, _) = tokio::sync::broadcast::channel::<()>(1);
+    let mut edges = Vec::new();
+    for b in 0..BEDS {
+        let edge_bus = net.client().await;
+        let agent = EdgeAgent::new(
+            edge_bus,
+            stages.clone(),
+            "site-f".parse().expect("id"),
+            format!("bed-{b}").parse().expect("id"),
+            AgentId::new(format!("edge-f-{b}")).expect("id"),
+            EdgeConfig::default(),
+        )
+        .await
+        .expect("edge agent");
+        let (ready_tx, ready_rx) = tokio::sync::oneshot::channel();
+        let mut stop = stop_tx.subscribe();
+        edges.push(tokio::spawn(edge_agent::run(
+            agent,
+            move || {
+                let _ = ready_tx.send(());
+            },
+            async move {
+                let _ = stop.recv().await;
+            },
+        )));
+        ready_rx.await.expect("edge ready");
+    }
+    let answers = bus
+        .subscribe::<AnyMessage>(&KeyFilter::all())
+        .await
+        .expect("subscribe");
+    // Drain the subscriber while publishing: a subscriber that is not read blocks its
+    // session once its queue is full.
+    let (answer_tx, mut answer_rx) = tokio::sync::mpsc::unbounded_channel();
+    let drain = tokio::spawn(async move {
+        while let Some(r) = answers.recv().await {
+            if matches!(
+                r.message,
+                AnyMessage::Target(_) | AnyMessage::ProbeInit(_) | AnyMessage::Error(_)
+            ) && answer_tx.send(r.message).is_err()
+            {
+                break;
+            }
+        }
+    });
+    tokio::time::sleep(Duration::from_secs(1)).await;
+
+    let mut expected = BTreeSet::new();
+    let model = BodyModel::committed().expect("body model");
+    let mut observation =
+        demo::synthetic_observation(&model, bus.envelope(route("a", "b", "c"), []))
+            .expect("observation");
+    observation.skin = None;
+    for b in 0..BEDS {
+        let bed = format!("bed-{b}");
+        for i in 0..PER_BED {
+            observation.envelope = bus.envelope(route("site-f", &bed, &format!("s-{b}-{i}")), []);
+            bus.publish(&observation)
+                .await
+                .expect("publish observation");
+        }
+    }
+    for b in 0..BEDS {
+        let bed = format!("bed-{b}");
+        for i in 0..PER_BED {
+            let r = route("site-f", &bed, &format!("s-{b}-{i}"));
+            let c = complaint(&bus, &r, demo::COMPLAINTS[(b + i) % 2]);
+            expected.insert(c.envelope.message_id.clone());
+            bus.publish(&c).await.expect("publish");
+        }
+    }
+
+    // Follow each complaint's chain: complaint -> target -> probe, or an error on the way.
+    let mut target_of = BTreeMap::new();
+    let mut settled = BTreeMap::new();
+    let deadline = tokio::time::Instant::now() + Duration::from_secs(240);
+    while settled.len() < expected.len() {
+        let Ok(Some(message)) = tokio::time::timeout_at(deadline, answer_rx.recv()).await else {
+            break;
+        };
+        match message {
+            AnyMessage::Target(t) => {
+                target_of.insert(t.envelope.message_id.clone(), t.complaint_message.clone());
+            }
+            AnyMessage::ProbeInit(p) => {
+                if let Some(c) = p.envelope.parents.iter().find_map(|m| target_of.get(m)) {
+                    settled.insert(c.clone(), "probe".to_owned());
+                }
+            }
+            AnyMessage::Error(e) => {
+                let about = e.message_id.clone().expect("errors name their input");
+                let complaint = target_of.get(&about).cloned().unwrap_or(about);
+                if expected.contains(&complaint) {
+                    let label = if e.cause == ErrorCause::Busy {
+                        "busy"
+                    } else {
+                        "error"
+                    };
+                    settled.insert(complaint, label.to_owned());
+                }
+            }
+            _ => {}
+        }
+    }
+    drain.abort();
+    let _ = stop_tx.send(());
+    for e in edges {
+        e.await.expect("edge task").expect("edge agent");
+    }
+    let lost: Vec<_> = expected
+        .iter()
+        .filter(|c| !settled.contains_key(*c))
+        .collect();
+    assert!(lost.is_empty(), "{} complaints lost", lost.len());
+    let probes = settled.values().filter(|v| *v == "probe").count();
+    let busy = settled.values().filter(|v| *v == "busy").count();
+    assert!(probes > 0, "some complaints were served");
+    assert!(
+        busy > 0,
+        "a 4-deep queue refuses part of a 200-complaint burst"
+    );
+    if let (Some(before), Some(after)) = (rss_before, cloud.rss_bytes()) {
+        assert!(
+            after < before + 200 * 1024 * 1024,
+            "the cloud agent grew from {before} to {after} bytes"
+        );
+    }
 }

@@ -2,7 +2,9 @@
 
 #![allow(dead_code)]
 
+use std::io::{BufRead, BufReader};
 use std::net::TcpListener;
+use std::process::{Child, ChildStdout, Command, Stdio};
 use std::time::Duration;
 
 use same_agents::runtime::{Bus, Mode, ZenohArgs};
@@ -43,4 +45,63 @@ pub async fn eventually(timeout: Duration, mut f: impl FnMut() -> bool) -> bool 
         tokio::time::sleep(Duration::from_millis(20)).await;
     }
     f()
+}
+
+/// A child process of the real `same` binary, killed when dropped.
+pub struct Running(pub Child);
+
+impl Drop for Running {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+impl Running {
+    /// Its resident memory now, in bytes (Linux `/proc`), if it can be read.
+    pub fn rss_bytes(&self) -> Option<u64> {
+        let status = std::fs::read_to_string(format!("/proc/{}/status", self.0.id())).ok()?;
+        let line = status.lines().find(|l| l.starts_with("VmRSS:"))?;
+        let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+        Some(kb * 1024)
+    }
+
+    /// Its standard output, line by line (only for [`spawn_piped`]).
+    pub fn lines(&mut self) -> std::io::Lines<BufReader<ChildStdout>> {
+        BufReader::new(self.0.stdout.take().expect("spawned with a piped stdout")).lines()
+    }
+}
+
+fn same(args: &[&str]) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_same"));
+    c.args(args).stdin(Stdio::null());
+    if std::env::var_os("SAME_LOG").is_none() {
+        c.stderr(Stdio::null());
+    }
+    c
+}
+
+/// Spawns `same ARGS` with its output discarded.
+pub fn spawn(args: &[&str]) -> Running {
+    Running(
+        same(args)
+            .stdout(Stdio::null())
+            .spawn()
+            .expect("spawn same"),
+    )
+}
+
+/// Spawns `same ARGS` with its standard output piped to the test.
+pub fn spawn_piped(args: &[&str]) -> Running {
+    Running(
+        same(args)
+            .stdout(Stdio::piped())
+            .spawn()
+            .expect("spawn same"),
+    )
+}
+
+/// Runs `same ARGS` to completion.
+pub fn run(args: &[&str]) -> std::process::Output {
+    same(args).output().expect("run same")
 }

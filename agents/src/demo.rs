@@ -10,18 +10,19 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use same_cloud::ground::Grounder;
-use same_edge::body::fit::{Landmarks, ModelPoint, default_macros};
-use same_edge::body::{BodyModel, JointTransform, Pose};
-use same_edge::mesh_io::vertex_normals;
+use same_edge::body::BodyModel;
+use same_edge::body::fit::default_macros;
 use same_schemas::{
-    AgentId, AnyMessage, AssetRef, BodyObservation, Complaint, ComplaintId, DepthStatus, Envelope,
-    Frame, ImageQuality, KeyFilter, Keypoint3d, Mesh, MessageKind, ObservationSource, Outcome,
-    ProbeInitialization, Route, SCHEMA_VERSION, Sender, SenderRole, SkinSurface, VerdictSource,
-    ViewVerdict,
+    AgentId, AnyMessage, AssetRef, BodyObservation, Complaint, ComplaintId, Envelope, KeyFilter,
+    MessageKind, Outcome, ProbeInitialization, Route, SCHEMA_VERSION, Sender, SenderRole,
+    VerdictSource,
 };
 
+use crate::cloud_agent::CloudAgent;
+use crate::edge_agent::{EdgeAgent, EdgeConfig};
 use crate::edge_stages::EdgeStages;
 use crate::recorder::{self, RecorderConfig, RecorderReport};
+use crate::robot::{self, RobotPolicy, VerdictRule};
 use crate::runtime::Bus;
 use crate::{cloud_agent, edge_agent};
 
@@ -32,96 +33,32 @@ pub const COMPLAINTS: [&str; 3] = [
     "I have felt tired and unwell for weeks with some discomfort in my tummy",
 ];
 
-/// A synthetic observation of the committed body model at its default shape, standing in
-/// `world` (the model frame, metres): keypoints from the landmark table, skin with normals.
+/// A synthetic observation of the committed body model at its default shape, lying supine
+/// under a ceiling RGB-D camera: rendered depth (noise, missing pixels) turned into the skin
+/// cloud, and the keypoints as a camera sees them on the surface. Labelled synthetic.
 pub fn synthetic_observation(
     model: &BodyModel,
     envelope: Envelope,
 ) -> anyhow::Result<BodyObservation> {
-    let shaped = model.shape(&default_macros())?;
-    let posed = shaped.pose(&Pose::rest(model.joint_count(), JointTransform::identity()))?;
-    let rig = posed.rig();
-    let head = |i: usize| rig.joints[i].head;
-    let landmarks = Landmarks::new(model)?;
-    let keypoints_3d = landmarks
-        .iter()
-        .map(|(name, point)| {
-            let position = match point {
-                ModelPoint::Joint(i) => head(i),
-                ModelPoint::Midpoint(a, b) => {
-                    let (p, q) = (head(a), head(b));
-                    [
-                        (p[0] + q[0]) / 2.0,
-                        (p[1] + q[1]) / 2.0,
-                        (p[2] + q[2]) / 2.0,
-                    ]
-                }
-                ModelPoint::Vertex(v) => posed.skin()[v as usize].coords.into(),
-            };
-            Keypoint3d {
-                name,
-                position,
-                confidence: 0.95,
-                depth: DepthStatus::Geometric,
-            }
-        })
-        .collect();
-    let triangles = model.skin_triangles().to_vec();
-    let normals = vertex_normals(posed.skin(), &triangles);
-    let f32x3 = |x: f64, y: f64, z: f64| [x as f32, y as f32, z as f32];
-    let skin = Mesh {
-        frame: Frame::World,
-        vertices: posed.skin().iter().map(|p| f32x3(p.x, p.y, p.z)).collect(),
-        triangles,
-        normals: Some(normals.iter().map(|n| f32x3(n.x, n.y, n.z)).collect()),
-    };
-    Ok(BodyObservation {
-        schema_version: SCHEMA_VERSION,
-        envelope,
-        frame: Frame::World,
-        source: ObservationSource::Synthetic,
-        camera_message: None,
-        image_size: None,
-        keypoints_2d: Vec::new(),
-        keypoints_3d,
-        skin: Some(SkinSurface::Mesh { mesh: skin }),
-        synthetic: true,
-    })
+    let subject = same_edge::synth::ShapedSubject::from_macros(model, &default_macros())?;
+    let frame =
+        same_edge::synth::render(model, &subject, &same_edge::synth::SceneOptions::default())?;
+    Ok(frame.to_observation(envelope))
 }
 
-/// The scripted robot's verdict on the best candidate of a probe initialization: the organ
-/// counts as seen when the probe faces the skin squarely (`s_align >= 0.8`). Synthetic.
+/// The scripted robot's outcome for a probe initialization: the robot policy's choice, with
+/// the scripted `s_align` verdict ([`VerdictRule::Alignment`]). Synthetic.
 pub fn scripted_outcome(bus: &Bus, probe: &ProbeInitialization) -> Option<Outcome> {
-    let target = probe.targets.iter().find(|t| !t.candidates.is_empty())?;
-    let best = &target.candidates[0];
-    let seen = best.s_align >= 0.8;
-    Some(Outcome {
-        schema_version: SCHEMA_VERSION,
-        envelope: bus.envelope(
-            probe.envelope.route.clone(),
-            [probe.envelope.message_id.clone()],
-        ),
-        probe_init_message: probe.envelope.message_id.clone(),
-        organ: probe.organ,
-        location: target.location.clone(),
-        candidate_rank: best.rank,
-        executed_pose: same_schemas::FramedPose {
-            frame: Frame::World,
-            pose: best.pose,
-        },
-        contact_force_n: None,
-        verdict: ViewVerdict {
-            organ_seen: seen,
-            anatomy_match: None,
-            image_quality: if seen {
-                ImageQuality::Adequate
-            } else {
-                ImageQuality::Poor
-            },
-        },
-        verdict_source: VerdictSource::Scripted,
-        ultrasound_frame: None,
-    })
+    let mut policy = RobotPolicy::new(Duration::from_secs(3600), None);
+    let choice = policy.choose(probe, same_schemas::now_ns()).ok()?;
+    let verdict = robot::scripted_verdict(VerdictRule::Alignment, &choice)?;
+    Some(robot::outcome(
+        bus,
+        probe,
+        &choice,
+        verdict,
+        VerdictSource::Scripted,
+    ))
 }
 
 /// What the demo ran and wrote.
@@ -159,6 +96,8 @@ pub async fn run(
         out_dir,
         prefix: "demo".into(),
         max_file_bytes: 512 * 1024 * 1024,
+        idle_close: recorder::IDLE_CLOSE,
+        scenes: true,
         agent: AgentId::new("demo-recorder")?,
     };
     let rec_bus = bus.clone();
@@ -168,20 +107,30 @@ pub async fn run(
     let stages = Arc::new(EdgeStages::committed()?);
     let (cloud_ready, cloud_up) = tokio::sync::oneshot::channel::<()>();
     let (edge_ready, edge_up) = tokio::sync::oneshot::channel::<()>();
-    let cloud = tokio::spawn(cloud_agent::run(
+    let cloud_spec = CloudAgent::new(
         bus.clone(),
         Arc::new(grounder),
         db_assets,
+        AgentId::new("demo-cloud")?,
+    );
+    let edge_spec = EdgeAgent::new(
+        bus.clone(),
+        stages.clone(),
+        route.site.clone(),
+        route.bed.clone(),
+        AgentId::new("demo-edge")?,
+        EdgeConfig::default(),
+    )
+    .await?;
+    let cloud = tokio::spawn(cloud_agent::run(
+        cloud_spec,
         move || {
             let _ = cloud_ready.send(());
         },
         stop(&stop_tx),
     ));
     let edge = tokio::spawn(edge_agent::run(
-        bus.clone(),
-        stages.clone(),
-        route.site.clone(),
-        route.bed.clone(),
+        edge_spec,
         move || {
             let _ = edge_ready.send(());
         },

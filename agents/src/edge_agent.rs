@@ -1,39 +1,215 @@
 //! The edge agent of one bed: it keeps the latest observation of each session and, when a
 //! target arrives (or an observation for a pending target), runs the edge stages and
 //! publishes the body, the anatomy and the probe initialization.
+//!
+//! Outputs go out through advanced publishers with a history cache and are also kept in a
+//! store served on the bed's queryable (`same/v1/<site>/<bed>/**`), so a robot that starts
+//! late or restarts gets the latest state either way. Stale observations are refused with a
+//! `stale` `ErrorReport`; commands cancel a session, move to the next candidate, or drop the
+//! pending target ahead of a re-grounding.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::sync::Arc;
+use std::time::Duration;
 
 use same_schemas::{
-    BedId, BodyObservation, ErrorCause, ErrorReport, GroundedTarget, KeyFilter, MessageKind,
-    SCHEMA_VERSION, SessionId, SiteId,
+    AgentId, AgentRole, AnatomyState, BedId, BodyObservation, BodyState, Command, CommandAction,
+    ErrorCause, GroundedTarget, KeyFilter, Message, MessageKind, ProbeInitialization, SessionId,
+    SiteId,
 };
 
 use crate::edge_stages::EdgeStages;
-use crate::runtime::Bus;
+use crate::runtime::liveliness::Presence;
+use crate::runtime::{Bus, HistoryPublishers, LatestStore, StatusBoard, queryable};
 
-/// Serves the bed `site`/`bed` until `stop` resolves; `ready` is called once it is subscribed.
+/// The edge agent's limits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EdgeConfig {
+    /// An observation older than this when its target arrives is stale.
+    pub max_observation_age: Duration,
+    /// Recent sessions whose outputs (history, queryable store) and state are kept.
+    pub sessions: usize,
+}
+
+impl Default for EdgeConfig {
+    /// 120 s observation age, 64 recent sessions.
+    fn default() -> Self {
+        Self {
+            max_observation_age: Duration::from_secs(120),
+            sessions: 64,
+        }
+    }
+}
+
+/// The agent's outputs: history publishers for late subscribers, and the queryable store.
+struct Outputs {
+    bodies: HistoryPublishers<BodyState>,
+    anatomy: HistoryPublishers<AnatomyState>,
+    probes: HistoryPublishers<ProbeInitialization>,
+    latest: LatestStore,
+}
+
+impl Outputs {
+    fn new(bus: &Bus, sessions: usize) -> Self {
+        Self {
+            bodies: HistoryPublishers::new(bus.clone(), sessions),
+            anatomy: HistoryPublishers::new(bus.clone(), sessions),
+            probes: HistoryPublishers::new(bus.clone(), sessions),
+            // Three kinds per session.
+            latest: LatestStore::new(3 * sessions),
+        }
+    }
+
+    async fn publish<M: Message>(
+        &self,
+        publishers: &HistoryPublishers<M>,
+        message: &M,
+    ) -> anyhow::Result<()> {
+        let key = publishers.publish(message).await?;
+        self.latest.insert(&key, message);
+        Ok(())
+    }
+}
+
+/// What the agent holds per session.
+#[derive(Default)]
+struct Sessions {
+    observations: BTreeMap<SessionId, BodyObservation>,
+    pending: BTreeMap<SessionId, GroundedTarget>,
+    /// The last probe initialization and how many of its leading candidates were skipped.
+    probes: BTreeMap<SessionId, (ProbeInitialization, usize)>,
+    cancelled: BTreeSet<SessionId>,
+    seen: Vec<SessionId>,
+}
+
+impl Sessions {
+    /// Notes that `session` is active; forgets the oldest sessions beyond `capacity`.
+    fn touch(&mut self, session: &SessionId, capacity: usize) -> bool {
+        let new = !self.seen.contains(session);
+        if new {
+            self.seen.push(session.clone());
+        }
+        while self.seen.len() > capacity.max(1) {
+            let old = self.seen.remove(0);
+            self.observations.remove(&old);
+            self.pending.remove(&old);
+            self.probes.remove(&old);
+            self.cancelled.remove(&old);
+        }
+        new
+    }
+}
+
+/// The probe initialization after `skipped` more candidates: every target keeps the
+/// candidates after its first `skipped`, ranked again from 1. `None` once none is left.
+fn next_candidates(
+    bus: &Bus,
+    probe: &ProbeInitialization,
+    skipped: usize,
+    command: &Command,
+) -> Option<ProbeInitialization> {
+    let mut next = probe.clone();
+    for target in &mut next.targets {
+        target.candidates = target.candidates.iter().skip(skipped).cloned().collect();
+        for (i, c) in target.candidates.iter_mut().enumerate() {
+            c.rank = u32::try_from(i + 1).unwrap_or(u32::MAX);
+        }
+    }
+    if next.targets.iter().all(|t| t.candidates.is_empty()) {
+        return None;
+    }
+    next.envelope = bus
+        .envelope(
+            probe.envelope.route.clone(),
+            [
+                probe.envelope.message_id.clone(),
+                command.envelope.message_id.clone(),
+            ],
+        )
+        .with_assets(probe.envelope.assets.iter().cloned());
+    next.envelope
+        .latencies
+        .clone_from(&probe.envelope.latencies);
+    Some(next)
+}
+
+/// The edge agent of one bed, ready to run.
+#[derive(Debug)]
+pub struct EdgeAgent {
+    pub bus: Bus,
+    pub stages: Arc<EdgeStages>,
+    pub site: SiteId,
+    pub bed: BedId,
+    pub config: EdgeConfig,
+    /// Its status (with the recorders' presence), served on its status queryable.
+    pub board: StatusBoard,
+}
+
+impl EdgeAgent {
+    /// The agent `agent` of bed `site`/`bed`, with default limits; it watches the recorders'
+    /// liveliness so that it can warn when sessions are not recorded.
+    pub async fn new(
+        bus: Bus,
+        stages: Arc<EdgeStages>,
+        site: SiteId,
+        bed: BedId,
+        agent: AgentId,
+        config: EdgeConfig,
+    ) -> anyhow::Result<Self> {
+        let recorders = Presence::watch(bus.session(), AgentRole::Recorder).await?;
+        let board = StatusBoard::new(
+            AgentRole::Edge,
+            agent,
+            stages.assets().to_vec(),
+            1,
+            Some(recorders),
+        );
+        Ok(Self {
+            bus,
+            stages,
+            site,
+            bed,
+            config,
+            board,
+        })
+    }
+}
+
+/// Serves the agent's bed until `stop` resolves; `ready` is called once it is subscribed.
 pub async fn run(
-    bus: Bus,
-    stages: Arc<EdgeStages>,
-    site: SiteId,
-    bed: BedId,
+    agent: EdgeAgent,
     ready: impl FnOnce(),
     stop: impl std::future::Future<Output = ()>,
 ) -> anyhow::Result<()> {
-    let bed_filter = KeyFilter::bed(site, bed);
+    let EdgeAgent {
+        bus,
+        stages,
+        site,
+        bed,
+        config,
+        board,
+    } = agent;
+    let bed_filter = KeyFilter::bed(site.clone(), bed.clone());
     let observations = bus
         .subscribe_with_history::<BodyObservation>(
             &bed_filter.clone().of_kind(MessageKind::Observation),
         )
         .await?;
     let targets = bus
-        .subscribe_with_history::<GroundedTarget>(&bed_filter.of_kind(MessageKind::Target))
+        .subscribe_with_history::<GroundedTarget>(&bed_filter.clone().of_kind(MessageKind::Target))
         .await?;
+    let commands = bus
+        .subscribe::<Command>(&bed_filter.clone().of_kind(MessageKind::Command))
+        .await?;
+    let outputs = Outputs::new(&bus, config.sessions);
+    let store = outputs.latest.clone();
+    let _latest = queryable::serve(bus.session(), &bed_filter.to_string(), move |query| {
+        store.matching(query)
+    })
+    .await?;
+    let _status = board.serve(&bus).await?;
     ready();
-    let mut latest: BTreeMap<SessionId, BodyObservation> = BTreeMap::new();
-    let mut pending: BTreeMap<SessionId, GroundedTarget> = BTreeMap::new();
+    let mut state = Sessions::default();
     tokio::pin!(stop);
     loop {
         let session = tokio::select! {
@@ -41,49 +217,121 @@ pub async fn run(
             o = observations.recv() => {
                 let Some(o) = o else { break };
                 let session = o.key.session.clone();
-                latest.insert(session.clone(), o.message);
+                state.observations.insert(session.clone(), o.message);
                 session
             }
             t = targets.recv() => {
                 let Some(t) = t else { break };
                 let session = t.key.session.clone();
-                pending.insert(session.clone(), t.message);
+                if !state.cancelled.contains(&session) {
+                    state.pending.insert(session.clone(), t.message);
+                }
                 session
             }
+            c = commands.recv() => {
+                let Some(c) = c else { break };
+                on_command(&bus, &outputs, &mut state, &c.message).await?;
+                continue;
+            }
         };
-        let (Some(observation), Some(target)) = (latest.get(&session), pending.get(&session))
-        else {
+        if state.touch(&session, config.sessions) && board.recorder_present() == Some(false) {
+            tracing::warn!(%session, "no recorder is alive: this session is not being recorded");
+        }
+        let (Some(observation), Some(target)) = (
+            state.observations.get(&session),
+            state.pending.get(&session),
+        ) else {
             continue;
         };
+        let age_ns = target
+            .envelope
+            .publish_time_ns
+            .saturating_sub(observation.envelope.publish_time_ns);
+        if Duration::from_nanos(age_ns) > config.max_observation_age {
+            let report = bus.report(
+                &observation.envelope,
+                ErrorCause::Stale,
+                format!(
+                    "the latest observation is {:.1} s older than the target (limit {:.1} s); \
+                     waiting for a fresh observation",
+                    Duration::from_nanos(age_ns).as_secs_f64(),
+                    config.max_observation_age.as_secs_f64()
+                ),
+            );
+            tracing::warn!(%session, "stale observation");
+            bus.publish(&report).await?;
+            state.observations.remove(&session);
+            continue;
+        }
         let (observation, target) = (observation.clone(), target.clone());
-        pending.remove(&session);
+        state.pending.remove(&session);
         let (b, s) = (bus.clone(), stages.clone());
         let t = target.clone();
-        let outputs = tokio::task::spawn_blocking(move || s.run(&b, &observation, &t)).await?;
-        match outputs {
+        let computed = tokio::task::spawn_blocking(move || s.run(&b, &observation, &t)).await?;
+        match computed {
             Ok(out) => {
-                bus.publish(&out.body).await?;
-                bus.publish(&out.anatomy).await?;
-                bus.publish(&out.probe).await?;
+                outputs.publish(&outputs.bodies, &out.body).await?;
+                outputs.publish(&outputs.anatomy, &out.anatomy).await?;
+                outputs.publish(&outputs.probes, &out.probe).await?;
+                state.probes.insert(session, (out.probe, 0));
             }
             Err(e) => {
-                let report = ErrorReport {
-                    schema_version: SCHEMA_VERSION,
-                    envelope: bus.envelope(
-                        target.envelope.route.clone(),
-                        [target.envelope.message_id.clone()],
-                    ),
-                    cause: ErrorCause::Stage,
-                    key: None,
-                    message_id: Some(target.envelope.message_id.clone()),
-                    field: None,
-                    stage: Some(e.stage().into()),
-                    text: e.to_string(),
-                };
-                tracing::warn!(session = %session, "edge stages refused: {e}");
+                tracing::warn!(%session, "edge stages refused: {e}");
+                let report = bus
+                    .report(&target.envelope, ErrorCause::Stage, e.to_string())
+                    .in_stage(e.stage());
                 bus.publish(&report).await?;
             }
         }
+    }
+    Ok(())
+}
+
+/// Acts on a command for one of this bed's sessions.
+async fn on_command(
+    bus: &Bus,
+    outputs: &Outputs,
+    state: &mut Sessions,
+    command: &Command,
+) -> anyhow::Result<()> {
+    let session = command.envelope.route.session.clone();
+    match &command.action {
+        CommandAction::Cancel => {
+            tracing::info!(%session, "session cancelled");
+            state.pending.remove(&session);
+            state.observations.remove(&session);
+            state.probes.remove(&session);
+            state.cancelled.insert(session);
+        }
+        CommandAction::Reground { .. } => {
+            // The cloud agent grounds the session again; the new target replaces this one.
+            state.pending.remove(&session);
+            state.cancelled.remove(&session);
+        }
+        CommandAction::NextCandidate => {
+            let Some((probe, skipped)) = state.probes.get_mut(&session) else {
+                let report = bus.report(
+                    &command.envelope,
+                    ErrorCause::MissingInput,
+                    "next_candidate: no probe initialization for this session yet",
+                );
+                bus.publish(&report).await?;
+                return Ok(());
+            };
+            *skipped += 1;
+            match next_candidates(bus, probe, *skipped, command) {
+                Some(next) => outputs.publish(&outputs.probes, &next).await?,
+                None => {
+                    let report = bus.report(
+                        &command.envelope,
+                        ErrorCause::NoAccess,
+                        format!("next_candidate: all {skipped} candidates have been used"),
+                    );
+                    bus.publish(&report).await?;
+                }
+            }
+        }
+        CommandAction::Acknowledge | CommandAction::Confirm => {}
     }
     Ok(())
 }

@@ -5,13 +5,14 @@
 use std::time::Instant;
 
 use same_edge::ari::{Options as AriOptions, Prior};
-use same_edge::ati::{Ati, AtiInput, AtiRequest};
+use same_edge::ati::{Ati, AtiConfig, AtiInput, AtiRequest, CameraToRobotBase};
 use same_edge::body::BodyModel;
-use same_edge::body::fit::{FitOptions, fit_keypoints};
+use same_edge::body::fit::{FitOptions, fit_observation};
 use same_schemas::{
-    AnatomyState, AssetKind, AssetRef, BodyObservation, BodyState, Envelope, GroundedTarget,
-    ProbeInitialization, SCHEMA_VERSION, StageLatency,
+    AnatomyState, AssetKind, AssetRef, BodyObservation, BodyState, Envelope, Frame, GroundedTarget,
+    ProbeInitialization, SCHEMA_VERSION, StageLatency, Transform,
 };
+use serde::Deserialize;
 
 use crate::runtime::Bus;
 
@@ -45,16 +46,66 @@ pub struct EdgeOutputs {
     pub probe: ProbeInitialization,
 }
 
+/// What one bed's configuration says about its robot (a JSON5 file, `same edge --bed-config`;
+/// example in `deploy/edge/bed.json5`).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BedConfig {
+    /// The pose of `camera` in `robot_base` (`parent: robot_base`, `child: camera`). With it,
+    /// every candidate computed from a camera observation also carries its `robot_base` pose.
+    #[serde(default)]
+    pub camera_to_robot_base: Option<Transform>,
+    /// Distance from the flange to the probe tip along the probe axis, metres.
+    #[serde(default)]
+    pub tcp_offset_m: Option<f64>,
+    /// Observations older than this when a target arrives are refused as stale, seconds.
+    #[serde(default = "default_max_observation_age_s")]
+    pub max_observation_age_s: f64,
+}
+
+fn default_max_observation_age_s() -> f64 {
+    120.0
+}
+
+impl Default for BedConfig {
+    /// No robot extrinsic, no TCP offset, observations valid for 120 s.
+    fn default() -> Self {
+        Self {
+            camera_to_robot_base: None,
+            tcp_offset_m: None,
+            max_observation_age_s: default_max_observation_age_s(),
+        }
+    }
+}
+
+impl BedConfig {
+    /// Reads and checks a bed configuration file.
+    pub fn load(path: &std::path::Path) -> anyhow::Result<Self> {
+        use anyhow::Context as _;
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("reading the bed config {}", path.display()))?;
+        let config: Self = json5::from_str(&text)
+            .with_context(|| format!("parsing the bed config {}", path.display()))?;
+        anyhow::ensure!(
+            config.max_observation_age_s.is_finite() && config.max_observation_age_s > 0.0,
+            "{}: max_observation_age_s must be a positive number of seconds",
+            path.display()
+        );
+        Ok(config)
+    }
+}
+
 /// The loaded edge stages: the committed body model and prior, and ATI's configuration.
 #[derive(Debug)]
 pub struct EdgeStages {
     model: BodyModel,
     prior: Prior,
     ati: Ati,
+    robot_base: Option<CameraToRobotBase>,
     assets: Vec<AssetRef>,
 }
 
-fn manifest_asset(kind: AssetKind, manifest: &str) -> anyhow::Result<AssetRef> {
+pub(crate) fn manifest_asset(kind: AssetKind, manifest: &str) -> anyhow::Result<AssetRef> {
     let v: serde_json::Value = serde_json::from_str(manifest)?;
     let field = |k: &str| {
         v.get(k).and_then(|x| {
@@ -82,15 +133,27 @@ impl EdgeStages {
             )?,
             manifest_asset(
                 AssetKind::Prior,
-                same_edge::ari::instantiate::PRIOR_V1_MANIFEST,
+                same_edge::ari::instantiate::PRIOR_V2_MANIFEST,
             )?,
         ];
         Ok(Self {
             model: BodyModel::committed()?,
-            prior: Prior::v1()?,
+            prior: Prior::v2()?,
             ati: Ati::default(),
+            robot_base: None,
             assets,
         })
+    }
+
+    /// Applies a bed's robot configuration: its extrinsic and the probe's TCP offset.
+    pub fn with_bed(mut self, bed: &BedConfig) -> anyhow::Result<Self> {
+        if let Some(t) = &bed.camera_to_robot_base {
+            self.robot_base = Some(CameraToRobotBase::from_transform(t)?);
+        }
+        if let Some(offset) = bed.tcp_offset_m {
+            self.ati = Ati::new(AtiConfig::default().with_tcp_offset_m(offset)?);
+        }
+        Ok(self)
     }
 
     /// The assets every output is computed with.
@@ -123,11 +186,7 @@ impl EdgeStages {
         };
 
         let t = Instant::now();
-        let fitted = fit_keypoints(
-            &self.model,
-            &observation.keypoints_3d,
-            &FitOptions::default(),
-        )?;
+        let fitted = fit_observation(&self.model, observation, &FitOptions::default())?;
         let skin = fitted.skin()?;
         let posed_rig = fitted.posed_rig()?;
         let fit_latency = timed("body.fit", t);
@@ -145,21 +204,24 @@ impl EdgeStages {
         };
 
         let t = Instant::now();
-        let (acs, organs) = self
+        let instance = self
             .prior
             .instantiate_rig(&posed_rig, AriOptions { meshes: true })?;
         let ari_latency = timed("ari", t);
         let anatomy = AnatomyState {
             schema_version: SCHEMA_VERSION,
             envelope: envelope(vec![fit_latency.clone(), ari_latency.clone()]),
-            acs,
-            organs,
-            bones: Vec::new(),
+            acs: instance.acs,
+            organs: instance.organs,
+            bones: instance.bones,
             synthetic: observation.synthetic,
         };
 
         let t = Instant::now();
-        let input = AtiInput::from_anatomy(&anatomy, &skin)?;
+        let mut input = AtiInput::from_anatomy(&anatomy, &skin)?;
+        if let (Some(extrinsic), Frame::Camera) = (self.robot_base, observation.frame) {
+            input = input.with_robot_base(extrinsic);
+        }
         let mut probe = self.ati.initialize(
             &input,
             &AtiRequest::from_spec(&target.primary),

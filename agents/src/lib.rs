@@ -3,6 +3,8 @@
 //! The agents are thin: they wire the stage libraries (`same-cloud`, `same-edge`,
 //! `same-recordings`) to typed Zenoh publish and subscribe ([`runtime`]).
 
+pub mod acl;
+pub mod audit;
 pub mod cli;
 pub mod cloud_agent;
 pub mod demo;
@@ -10,6 +12,7 @@ pub mod edge_agent;
 pub mod edge_stages;
 pub mod models;
 pub mod recorder;
+pub mod robot;
 pub mod runtime;
 
 /// This build's producer name and version, stamped on every envelope it creates.

@@ -1,19 +1,41 @@
-//! The recorder agent: every message under a key expression, as received, into rotating MCAP
-//! files. It declares a liveliness token so other agents can tell sessions are recorded.
+//! The recorder agent: every message under a key expression, as received, into MCAP files,
+//! one open file per session (interleaved sessions each go to their own file), finished when
+//! the session goes idle and rotated past a size limit. For each `BodyState`, `AnatomyState`
+//! and `ProbeInitialization` it also writes Foxglove scene messages (`foxglove.SceneUpdate`,
+//! `foxglove.FrameTransform`) into the session's file, so that the 3D panel shows the patient.
+//! It declares a liveliness token so other agents can tell sessions are recorded.
 //!
-//! The agent is thin: decoding, channels, rotation and crash safety are `same-recordings`'.
+//! The agent is thin: decoding, channels, rotation, scenes and crash safety are
+//! `same-recordings`'.
 
 use std::path::PathBuf;
 use std::time::Duration;
 
-use same_recordings::{Received, RecordingMetadata, RotatingWriter, RotationPolicy, WriterOptions};
-use same_schemas::{AgentId, AgentRole, now_ns};
+use same_recordings::scene::{SCENE_TOPIC, TRANSFORM_TOPIC};
+use same_recordings::{
+    Received, RecordingMetadata, RotatingWriter, RotationPolicy, SceneMessage, SceneOptions,
+    SceneRecorder, WriterOptions,
+};
+use same_schemas::{AgentId, AgentRole, AnyMessage, MessageKey, now_ns};
 use zenoh_ext::{AdvancedSubscriberBuilderExt, HistoryConfig, RecoveryConfig};
 
 use crate::runtime::{Bus, liveliness};
 
-/// How often the chunk in progress is closed and flushed: a crash loses at most this much.
+/// How often the chunk in progress of every open file is closed and flushed: a crash loses
+/// at most this much.
 pub const FLUSH_EVERY: Duration = Duration::from_secs(1);
+
+/// How long a session may stay quiet before its file is finished (by default).
+pub const IDLE_CLOSE: Duration = Duration::from_secs(60);
+
+/// Scene budgets of recordings: meshes decimated so that a scene message stays small.
+pub const SCENE_OPTIONS: SceneOptions = SceneOptions {
+    max_triangles_per_organ: 400,
+    max_skin_triangles: 3_000,
+    arrow_length_m: 0.08,
+    marker_diameter_m: 0.012,
+    region_thickness_m: 0.002,
+};
 
 /// What the recorder records, and where.
 #[derive(Debug, Clone)]
@@ -26,15 +48,45 @@ pub struct RecorderConfig {
     pub prefix: String,
     /// A file is rotated at the first chunk boundary past this size, bytes.
     pub max_file_bytes: u64,
+    /// A session's file is finished once the session has been quiet this long.
+    pub idle_close: Duration,
+    /// Whether to write Foxglove scene messages.
+    pub scenes: bool,
     pub agent: AgentId,
 }
 
 /// What a recording run wrote.
 #[derive(Debug, Default)]
 pub struct RecorderReport {
+    /// Every file written, in the order started.
     pub files: Vec<PathBuf>,
     pub messages: u64,
     pub undecoded: u64,
+    /// Foxglove scene and transform messages written.
+    pub scene_messages: u64,
+}
+
+/// The metadata every file of a recording run carries: this build, its platform (which the
+/// audit uses to choose bit-exact or float-tolerant comparison) and the recorder's config.
+pub fn metadata(config: &RecorderConfig) -> RecordingMetadata {
+    RecordingMetadata {
+        same_version: env!("CARGO_PKG_VERSION").into(),
+        host: config.agent.to_string(),
+        assets: Vec::new(),
+        config: [
+            ("recorder.keyexpr".to_owned(), config.keyexpr.clone()),
+            (
+                "recorder.max_file_bytes".to_owned(),
+                config.max_file_bytes.to_string(),
+            ),
+            (
+                "recorder.idle_close_s".to_owned(),
+                config.idle_close.as_secs().to_string(),
+            ),
+            ("build.platform".to_owned(), crate::audit::platform()),
+        ]
+        .into(),
+    }
 }
 
 /// Records until `stop` resolves, then finishes every file.
@@ -45,25 +97,14 @@ pub async fn run(
 ) -> anyhow::Result<RecorderReport> {
     std::fs::create_dir_all(&config.out_dir)
         .map_err(|e| anyhow::anyhow!("creating {}: {e}", config.out_dir.display()))?;
-    let metadata = RecordingMetadata {
-        same_version: env!("CARGO_PKG_VERSION").into(),
-        host: config.agent.to_string(),
-        assets: Vec::new(),
-        config: [
-            ("recorder.keyexpr".to_owned(), config.keyexpr.clone()),
-            (
-                "recorder.max_file_bytes".to_owned(),
-                config.max_file_bytes.to_string(),
-            ),
-        ]
-        .into(),
-    };
     let policy = RotationPolicy {
         dir: config.out_dir.clone(),
         prefix: config.prefix.clone(),
         max_file_bytes: config.max_file_bytes,
+        idle_close_ns: u64::try_from(config.idle_close.as_nanos()).unwrap_or(u64::MAX),
     };
-    let mut writer = RotatingWriter::new(policy, metadata, WriterOptions::default(), None)?;
+    let mut writer = RotatingWriter::new(policy, metadata(config), WriterOptions::default(), None)?;
+    let mut scenes = SceneRecorder::new(SCENE_OPTIONS);
     let subscriber = bus
         .session()
         .declare_subscriber(config.keyexpr.clone())
@@ -80,7 +121,12 @@ pub async fn run(
     loop {
         tokio::select! {
             () = &mut stop => break,
-            _ = flush.tick() => writer.flush()?,
+            _ = flush.tick() => {
+                writer.flush()?;
+                for file in writer.close_idle(now_ns())? {
+                    tracing::info!(file = %file.display(), "session idle: file finished");
+                }
+            }
             sample = subscriber.recv_async() => {
                 let Ok(sample) = sample else { break };
                 let log_time_ns = sample
@@ -88,7 +134,18 @@ pub async fn run(
                     .map_or_else(now_ns, |t| u64::try_from(t.get_time().to_duration().as_nanos()).unwrap_or(u64::MAX));
                 let payload = sample.payload().to_bytes();
                 match writer.write_received(sample.key_expr().as_str(), &payload, log_time_ns)? {
-                    Received::Message(_) => report.messages += 1,
+                    Received::Message(message) => {
+                        report.messages += 1;
+                        if config.scenes {
+                            report.scene_messages += write_scene(
+                                &mut writer,
+                                &mut scenes,
+                                sample.key_expr().as_str(),
+                                &message,
+                                log_time_ns,
+                            )?;
+                        }
+                    }
                     Received::Undecoded(why) => {
                         report.undecoded += 1;
                         tracing::warn!(key = %sample.key_expr(), "recorded an undecoded payload: {why}");
@@ -99,4 +156,33 @@ pub async fn run(
     }
     report.files = writer.finish()?;
     Ok(report)
+}
+
+/// Writes the scene messages of `message`, received on `key_expr`, into the file of the
+/// key's session; returns how many.
+fn write_scene(
+    writer: &mut RotatingWriter,
+    scenes: &mut SceneRecorder,
+    key_expr: &str,
+    message: &AnyMessage,
+    log_time_ns: u64,
+) -> anyhow::Result<u64> {
+    let Ok(key) = MessageKey::parse(key_expr) else {
+        return Ok(0);
+    };
+    let session = &key.session;
+    let Some(file) = writer.current_path(session).map(|p| p.to_path_buf()) else {
+        return Ok(0);
+    };
+    let mut n = 0;
+    for m in scenes.scene_of(&file, message) {
+        match m {
+            SceneMessage::Update(u) => writer.write_foxglove(session, SCENE_TOPIC, &u, log_time_ns),
+            SceneMessage::Transform(t) => {
+                writer.write_foxglove(session, TRANSFORM_TOPIC, &t, log_time_ns)
+            }
+        }?;
+        n += 1;
+    }
+    Ok(n)
 }

@@ -9,6 +9,8 @@
 //! - [`index`]: exact and approximate nearest-neighbour search over unit embeddings, with an
 //!   on-disk cache of the database's embedding matrix.
 //! - [`lexical`]: the BM25 baseline over the same unit texts.
+//! - [`llm`]: the local LLM (quantized GGUF on candle) and its grammar-constrained refinement
+//!   of retrieval.
 //! - [`eval`]: the CSG metrics, as the reference scorer computes them.
 //! - [`ground`]: complaint → ranked organs, locations, task and evidence, and its JSON-lines
 //!   batch format.
@@ -19,4 +21,5 @@ pub mod eval;
 pub mod ground;
 pub mod index;
 pub mod lexical;
+pub mod llm;
 pub mod ontology;

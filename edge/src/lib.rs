@@ -6,3 +6,4 @@ pub mod ati;
 pub mod body;
 pub mod convert;
 pub mod mesh_io;
+pub mod synth;

@@ -1,12 +1,13 @@
 //! ARI end to end: the committed prior loads, matches its manifest and instantiates on the
-//! body model's rest rig; `build_prior_v1` (ignored: needs `data/anatomy`) regenerates it.
+//! body model's rest rig; `build_prior_v2` (ignored: needs `data/anatomy`) regenerates it.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use same_edge::ari::bones::BONE_GROUPS;
 use same_edge::ari::cohort::{CohortManifest, virtual_population};
 use same_edge::ari::import::ImportConfig;
-use same_edge::ari::instantiate::{PRIOR_V1, PRIOR_V1_MANIFEST};
+use same_edge::ari::instantiate::{PRIOR_V2, PRIOR_V2_MANIFEST};
 use same_edge::ari::prior::{self, PriorAsset, TrainConfig, sha256_hex};
 use same_edge::ari::regress::Method;
 use same_edge::ari::{AriError, Options, Prior, Skeleton};
@@ -19,19 +20,19 @@ const VIRTUAL_PER_SUBJECT: usize = 24;
 const RIDGE_LAMBDA: f64 = 1e-3;
 
 fn manifest() -> serde_json::Value {
-    serde_json::from_str(PRIOR_V1_MANIFEST).expect("manifest is JSON")
+    serde_json::from_str(PRIOR_V2_MANIFEST).expect("manifest is JSON")
 }
 
 #[test]
 fn committed_prior_matches_its_manifest() {
     let m = manifest();
-    assert_eq!(m["sha256"].as_str().unwrap(), sha256_hex(PRIOR_V1));
-    assert_eq!(m["bytes"].as_u64().unwrap(), PRIOR_V1.len() as u64);
-    assert!(PRIOR_V1.len() < 2_000_000);
-    let asset = PriorAsset::from_bytes(PRIOR_V1).unwrap();
+    assert_eq!(m["sha256"].as_str().unwrap(), sha256_hex(PRIOR_V2));
+    assert_eq!(m["bytes"].as_u64().unwrap(), PRIOR_V2.len() as u64);
+    assert!(PRIOR_V2.len() < 2_000_000);
+    let asset = PriorAsset::from_bytes(PRIOR_V2).unwrap();
     assert_eq!(
         asset.to_bytes().unwrap(),
-        PRIOR_V1,
+        PRIOR_V2,
         "the asset is in canonical form"
     );
 }
@@ -54,7 +55,7 @@ fn rest_skeleton() -> Skeleton {
 
 #[test]
 fn prior_instantiates_valid_organs_on_the_body_model_fast() {
-    let prior = Prior::v1().unwrap();
+    let prior = Prior::v2().unwrap();
     let skeleton = rest_skeleton();
     let organs = prior.instantiate(&skeleton, Options { meshes: true });
     assert_eq!(organs.len(), prior.organs().count());
@@ -87,6 +88,37 @@ fn prior_instantiates_valid_organs_on_the_body_model_fast() {
     if let (Some(bladder), Some(heart)) = (by("urinary_bladder"), by("heart")) {
         assert!(bladder.y < heart.y);
     }
+    // The skeleton prior: every bone group, valid world meshes, in anatomical order.
+    let bones = prior.instantiate_bones(&skeleton);
+    let names: Vec<&str> = bones.iter().map(|b| b.bone.as_str()).collect();
+    assert_eq!(names, ["rib_cage", "sternum", "spine", "pelvis", "sacrum"]);
+    let centre = |name: &str| {
+        let b = bones.iter().find(|b| b.bone == name).unwrap();
+        b.validate().unwrap_or_else(|e| panic!("{name}: {e}"));
+        let n = b.mesh.vertices.len() as f64;
+        let sum = b
+            .mesh
+            .vertices
+            .iter()
+            .fold(nalgebra::Vector3::zeros(), |acc, v| {
+                acc + nalgebra::Vector3::new(f64::from(v[0]), f64::from(v[1]), f64::from(v[2]))
+            });
+        acs.to_local(&nalgebra::Point3::from(sum / n))
+    };
+    let (ribs, sternum, spine, pelvis) = (
+        centre("rib_cage"),
+        centre("sternum"),
+        centre("spine"),
+        centre("pelvis"),
+    );
+    assert!(pelvis.y < ribs.y, "pelvis below the rib cage");
+    assert!(sternum.z > spine.z + 0.05, "sternum anterior to the spine");
+    if let Some(liver) = by("liver") {
+        assert!(
+            liver.y < sternum.y && liver.y > pelvis.y,
+            "liver between sternum and pelvis"
+        );
+    }
     // Determinism and speed (all organs, no meshes).
     let again = prior.instantiate(&skeleton, Options { meshes: true });
     assert_eq!(organs, again);
@@ -102,7 +134,7 @@ fn prior_instantiates_valid_organs_on_the_body_model_fast() {
 
 #[test]
 fn unknown_organ_and_bad_assets_are_typed_errors() {
-    let prior = Prior::v1().unwrap();
+    let prior = Prior::v2().unwrap();
     let stomach = OrganKey::new("stomach").unwrap();
     let err = prior.instantiate_organ(&rest_skeleton(), stomach, Options::default());
     assert!(matches!(err, Err(AriError::UnknownOrgan(_))));
@@ -113,11 +145,11 @@ fn data() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/anatomy")
 }
 
-/// Regenerates `edge/assets/ari_prior_v1.json` and its manifest from `data/anatomy`:
-/// `cargo test -p same-edge --test ari -- --ignored build_prior_v1`.
+/// Regenerates `edge/assets/ari_prior_v2.json` and its manifest from `data/anatomy`:
+/// `cargo test -p same-edge --test ari -- --ignored build_prior_v2`.
 #[test]
 #[ignore = "needs data/anatomy; regenerates the committed prior"]
-fn build_prior_v1() {
+fn build_prior_v2() {
     let data = data().canonicalize().unwrap();
     let dir = tempfile::tempdir().unwrap();
     let d = data.display();
@@ -203,6 +235,11 @@ fn build_prior_v1() {
             lambda: RIDGE_LAMBDA,
         },
         seed: Some(SEED),
+        bones: BONE_GROUPS.to_vec(),
+        baseline_organs: ["liver", "kidney_right", "kidney_left"]
+            .iter()
+            .filter_map(|k| OrganKey::new(k))
+            .collect(),
         sources: vec![
             "data/anatomy/icrp110 AM, AF (ICRP Publication 110)".into(),
             format!("virtual population: {VIRTUAL_PER_SUBJECT} per real subject, seed {SEED}"),
@@ -215,12 +252,24 @@ fn build_prior_v1() {
         eprintln!(
             "{}: joints {:?}, real {}, virtual {}, rejected {}, sigma_pos mm {:.1?}, sigma_scale {:.3?}",
             o.organ.as_str(),
-            o.joints.joints(),
-            o.real_subjects,
-            o.virtual_subjects,
-            o.rejected,
-            o.sigma2_pos.map(|v| v.sqrt() * 1e3),
-            o.sigma2_scale.map(f64::sqrt)
+            o.fit.joints.joints(),
+            o.fit.real_subjects,
+            o.fit.virtual_subjects,
+            o.fit.rejected,
+            o.fit.sigma2_pos.map(|v| v.sqrt() * 1e3),
+            o.fit.sigma2_scale.map(f64::sqrt)
+        );
+    }
+    for b in &asset.bones {
+        eprintln!(
+            "{}: joints {:?}, template {} vertices / {} triangles, real {}, virtual {}, sigma_pos mm {:.1?}",
+            b.bone,
+            b.fit.joints.joints(),
+            b.fit.template_vertices.len(),
+            b.fit.template_triangles.len(),
+            b.fit.real_subjects,
+            b.fit.virtual_subjects,
+            b.fit.sigma2_pos.map(|v| v.sqrt() * 1e3),
         );
     }
     let bytes = asset.to_bytes().unwrap();
@@ -230,17 +279,18 @@ fn build_prior_v1() {
         .unwrap();
     assert_eq!(bytes, again, "training is deterministic");
     let assets = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets");
-    std::fs::write(assets.join("ari_prior_v1.json"), &bytes).unwrap();
+    std::fs::write(assets.join("ari_prior_v2.json"), &bytes).unwrap();
     let manifest = serde_json::json!({
         "name": "ari_prior",
         "format_version": prior::FORMAT_VERSION,
-        "file": "ari_prior_v1.json",
+        "file": "ari_prior_v2.json",
         "bytes": bytes.len(),
         "sha256": sha256_hex(&bytes),
         "citation": prior::ICRP_CITATION,
         "organs": asset.organs.len(),
+        "bones": asset.bones.iter().map(|b| b.bone.as_str()).collect::<Vec<_>>(),
     });
     let mut text = serde_json::to_string_pretty(&manifest).unwrap();
     text.push('\n');
-    std::fs::write(assets.join("ari_prior_v1.manifest.json"), text).unwrap();
+    std::fs::write(assets.join("ari_prior_v2.manifest.json"), text).unwrap();
 }

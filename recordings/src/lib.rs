@@ -19,18 +19,25 @@
 //!   chunk, attachment and metadata indexes. A file cut off by a crash keeps every completed
 //!   chunk; [`recover::recover`] turns it into a valid file.
 //!
+//! - **Files** ([`rotate`]): one open file per session, so interleaved sessions each get
+//!   their own; rotated past a size limit, finished when the session goes idle.
+//! - **Chains** ([`chain`]): complaint -> target -> probe initialization -> outcome, followed
+//!   through message ids, for `same inspect` and `same export`.
+//!
 //! # Retention
 //! Recordings carry pseudonymous ids only (site, bed, session, message and agent ids are
 //! random or pseudonymous; no schema carries a patient name or other direct identifier). The
 //! key that links a session id to a patient lives outside SAMe; deleting it, or the
 //! recording, ends the link. Camera frames inside `camera` messages are images of the patient
-//! and must be retained under the site's policy for clinical images.
+//! and must be retained under the site's policy for clinical images. What to keep for how
+//! long: `docs/recordings.md`.
 //!
 //! # Determinism
 //! The same calls with the same inputs give bit-identical files: single-threaded compression,
 //! ordered maps throughout, and no clock read inside the library (every time is passed in).
 
 pub mod attachment;
+pub mod chain;
 pub mod channel;
 pub mod compare;
 pub mod foxglove;
@@ -48,7 +55,7 @@ pub use compare::{Comparison, Difference, Tolerance, compare_content, compare_va
 pub use metadata::{MetadataError, RecordingMetadata};
 pub use reader::{ReadError, RecordedAttachment, RecordedMessage, RecordingReader, Summary};
 pub use recover::{RecoverError, RecoverReport, recover, recover_file};
-pub use replay::{Replay, ReplayItem, ReplayOptions, ReplayRate};
+pub use replay::{Replay, ReplayItem, ReplayOptions, ReplayRate, ReplaySelection};
 pub use rotate::{ConfigAttachment, RotatingWriter, RotationPolicy};
-pub use scene::{SceneOptions, anatomy_scene, body_frame};
+pub use scene::{SceneMessage, SceneOptions, SceneRecorder, anatomy_scene, body_frame};
 pub use writer::{Received, RecordingWriter, Undecoded, WriteError, WriteStats, WriterOptions};

@@ -1,14 +1,20 @@
 //! Replay timing: which message to publish next, on which key, and how long to wait before it.
 //!
 //! Pure logic: no Zenoh and no sleeping. The caller sleeps for each item's `delay` and then
-//! publishes its payload (unchanged, byte for byte) on its `key`. Keys move to the replay
-//! namespace by default (`same/replay/v1/...`: a replay never drives a live robot), and the
-//! session can be remapped through [`MessageKey::with_session`]. Payloads keep their original
-//! envelope, including its route.
+//! publishes its `payload` on its `key`. Keys move to the replay namespace by default
+//! (`same/replay/v1/...`: a replay never drives a live robot), and the session can be
+//! remapped through [`MessageKey::with_session`]. Payloads are the recorded bytes, except
+//! that a remapped session is written into the envelope's route too (subscribers accept a
+//! message only when its route matches its key): such a payload is re-encoded from the
+//! decoded message. An undecodable payload is replayed as recorded.
+//!
+//! By default only the pipeline's inputs are replayed ([`ReplaySelection::Inputs`]: what
+//! comes from outside SAMe's stages), so that live agents compute the outputs again.
 
+use std::borrow::Cow;
 use std::time::Duration;
 
-use same_schemas::{MessageKey, Namespace, SessionId};
+use same_schemas::{MessageKey, MessageKind, Namespace, SessionId};
 
 use crate::reader::RecordedMessage;
 
@@ -53,10 +59,41 @@ impl ReplayRate {
     }
 }
 
+/// Which recorded messages a replay publishes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ReplaySelection {
+    /// What enters SAMe's stages from outside: complaints, camera frames, observations,
+    /// commands and robot outcomes.
+    #[default]
+    Inputs,
+    /// Every message with a SAMe key, outputs included.
+    All,
+}
+
+impl ReplaySelection {
+    /// The kinds the pipeline takes from outside.
+    pub const INPUT_KINDS: [MessageKind; 5] = [
+        MessageKind::Complaint,
+        MessageKind::Camera,
+        MessageKind::Observation,
+        MessageKind::Command,
+        MessageKind::Outcome,
+    ];
+
+    fn includes(self, kind: MessageKind) -> bool {
+        match self {
+            ReplaySelection::Inputs => Self::INPUT_KINDS.contains(&kind),
+            ReplaySelection::All => true,
+        }
+    }
+}
+
 /// How to replay.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ReplayOptions {
     pub rate: ReplayRate,
+    /// Which messages to publish.
+    pub selection: ReplaySelection,
     /// Start again from the first message after the last, for ever.
     pub looping: bool,
     /// Replace the session of every key.
@@ -70,6 +107,7 @@ impl Default for ReplayOptions {
     fn default() -> Self {
         Self {
             rate: ReplayRate::REAL_TIME,
+            selection: ReplaySelection::default(),
             looping: false,
             remap_session: None,
             namespace: Namespace::Replay,
@@ -84,6 +122,8 @@ pub struct ReplayItem<'a> {
     pub delay: Duration,
     /// The key to publish on.
     pub key: MessageKey,
+    /// The bytes to publish: the recorded ones, or re-encoded with the remapped route.
+    pub payload: Cow<'a, [u8]>,
     pub message: &'a RecordedMessage,
     /// Which pass over the recording, from 0 (always 0 without looping).
     pub pass: u64,
@@ -100,11 +140,17 @@ pub struct Replay<'a> {
 }
 
 impl<'a> Replay<'a> {
-    /// Schedules the messages with a SAMe key (decoded or undecoded), in log-time order;
-    /// others (Foxglove channels, foreign topics) are skipped.
+    /// Schedules the selected messages with a SAMe key (decoded or undecoded), in log-time
+    /// order; others (Foxglove channels, foreign topics, unselected kinds) are skipped.
     pub fn new(messages: &'a [RecordedMessage], options: ReplayOptions) -> Self {
-        let mut keyed: Vec<&RecordedMessage> =
-            messages.iter().filter(|m| m.key.is_some()).collect();
+        let mut keyed: Vec<&RecordedMessage> = messages
+            .iter()
+            .filter(|m| {
+                m.key
+                    .as_ref()
+                    .is_some_and(|k| options.selection.includes(k.kind))
+            })
+            .collect();
         keyed.sort_by_key(|m| m.log_time_ns);
         Self {
             skipped: messages.len() - keyed.len(),
@@ -115,7 +161,7 @@ impl<'a> Replay<'a> {
         }
     }
 
-    /// Messages left out for lack of a SAMe key.
+    /// Messages left out: no SAMe key, or a kind not selected.
     pub fn skipped(&self) -> usize {
         self.skipped
     }
@@ -136,6 +182,21 @@ impl<'a> Replay<'a> {
             Some(s) => key.with_session(s.clone()),
             None => key,
         })
+    }
+
+    /// The payload with the envelope's session set to the remapped one.
+    fn payload(&self, message: &'a RecordedMessage) -> Cow<'a, [u8]> {
+        let Some(session) = &self.options.remap_session else {
+            return Cow::Borrowed(&message.payload);
+        };
+        let remapped = message.decode().ok().and_then(|mut m| {
+            m.envelope_mut().route.session = session.clone();
+            m.encode().ok()
+        });
+        match remapped {
+            Some(bytes) => Cow::Owned(bytes),
+            None => Cow::Borrowed(&message.payload),
+        }
     }
 }
 
@@ -162,6 +223,7 @@ impl<'a> Iterator for Replay<'a> {
         Some(ReplayItem {
             delay,
             key: self.key(message)?,
+            payload: self.payload(message),
             message,
             pass: self.pass,
         })

@@ -1,10 +1,17 @@
-//! [`RotatingWriter`]: one recording file per session, and a new file whenever the current
-//! one passes a size limit. Files are named `<prefix>-<session>-<seq>.mcap`, `seq` counting
-//! from `0000` per session; an existing file is never overwritten.
+//! [`RotatingWriter`]: one open recording file per session, so that interleaved sessions each
+//! go to their own file; a new file of a session whenever its current one passes a size
+//! limit; and a session's file finished once the session has been idle for a while (or on
+//! [`RotatingWriter::close_session`]). Files are named `<prefix>-<session>-<seq>.mcap`, `seq`
+//! counting from `0000` per session; an existing file is never overwritten.
 //!
 //! Messages whose key has no session (`_`, such as agent status) or no SAMe key at all go to
-//! the file currently open, so that they never split a session's recording.
+//! a file of their own, `<prefix>-_-<seq>.mcap`, so that they never split a session's
+//! recording.
+//!
+//! Every open file flushes on [`RotatingWriter::flush`]: a kill loses at most the chunk in
+//! progress of each open file, and every completed chunk stays readable.
 
+use std::collections::BTreeMap;
 use std::fs::{File, OpenOptions};
 use std::io::{self, BufWriter, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
@@ -18,7 +25,7 @@ use crate::foxglove::FoxgloveSchema;
 use crate::metadata::RecordingMetadata;
 use crate::writer::{Received, RecordingWriter, WriteError, WriterOptions};
 
-/// Where and when a [`RotatingWriter`] starts new files.
+/// Where and when a [`RotatingWriter`] starts and finishes files.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct RotationPolicy {
     /// Directory of the files.
@@ -27,6 +34,9 @@ pub struct RotationPolicy {
     pub prefix: String,
     /// A file is closed at the first chunk boundary past this size, bytes.
     pub max_file_bytes: u64,
+    /// A session's file is finished by [`RotatingWriter::close_idle`] once no message of the
+    /// session has been logged for this long, nanoseconds of log time. `u64::MAX`: never.
+    pub idle_close_ns: u64,
 }
 
 /// A file attached to every recording file (the configuration file).
@@ -44,20 +54,25 @@ pub struct RotatingWriter {
     metadata: RecordingMetadata,
     options: WriterOptions,
     config: Option<ConfigAttachment>,
-    current: Option<OpenFile>,
+    /// The open file of each session (`_` for messages without one).
+    open: BTreeMap<SessionId, OpenFile>,
+    /// The sequence number the next file of a session starts from.
+    next_seq: BTreeMap<SessionId, u32>,
+    /// Every file started, in the order started.
     files: Vec<PathBuf>,
 }
 
 #[derive(Debug)]
 struct OpenFile {
-    session: SessionId,
-    seq: u32,
+    path: PathBuf,
     writer: RecordingWriter<Counting<BufWriter<File>>>,
     written: Arc<AtomicU64>,
+    /// Log time of the latest message written, ns since the Unix epoch.
+    last_log_ns: u64,
 }
 
 impl RotatingWriter {
-    /// A writer that opens its first file on the first message.
+    /// A writer that opens a session's first file on the session's first message.
     pub fn new(
         policy: RotationPolicy,
         metadata: RecordingMetadata,
@@ -73,12 +88,13 @@ impl RotatingWriter {
             metadata,
             options,
             config,
-            current: None,
+            open: BTreeMap::new(),
+            next_seq: BTreeMap::new(),
             files: Vec::new(),
         })
     }
 
-    /// Records a decoded message (see [`RecordingWriter::write`]).
+    /// Records a decoded message in its session's file (see [`RecordingWriter::write`]).
     pub fn write(
         &mut self,
         key: &MessageKey,
@@ -89,7 +105,8 @@ impl RotatingWriter {
             .write(key, message, log_time_ns)
     }
 
-    /// Records a payload as received (see [`RecordingWriter::write_received`]).
+    /// Records a payload as received in its session's file (see
+    /// [`RecordingWriter::write_received`]).
     pub fn write_received(
         &mut self,
         key_expr: &str,
@@ -101,36 +118,80 @@ impl RotatingWriter {
             .write_received(key_expr, payload, log_time_ns)
     }
 
-    /// Records a Foxglove message (scene, transform) in the open file (see
+    /// Records a Foxglove message (scene, transform) in `session`'s file (see
     /// [`RecordingWriter::write_foxglove`]).
     pub fn write_foxglove<T: FoxgloveSchema>(
         &mut self,
+        session: &SessionId,
         topic: &str,
         message: &T,
         log_time_ns: u64,
     ) -> Result<(), WriteError> {
-        self.file_for(None, log_time_ns)?
+        self.file_for(Some(session), log_time_ns)?
             .write_foxglove(topic, message, log_time_ns)
     }
 
-    /// Closes the chunk in progress of the open file and flushes it to disk, so that a crash
-    /// loses nothing written before (see [`RecordingWriter::flush`]).
+    /// Closes the chunk in progress of every open file and flushes it to disk, so that a
+    /// crash loses nothing written before (see [`RecordingWriter::flush`]).
     pub fn flush(&mut self) -> Result<(), WriteError> {
-        match &mut self.current {
-            Some(open) => open.writer.flush(),
-            None => Ok(()),
+        for open in self.open.values_mut() {
+            open.writer.flush()?;
+        }
+        Ok(())
+    }
+
+    /// Finishes the files of the sessions that have logged nothing for the policy's
+    /// `idle_close_ns` before `now_ns` (ns since the Unix epoch), and returns them.
+    pub fn close_idle(&mut self, now_ns: u64) -> Result<Vec<PathBuf>, WriteError> {
+        let idle: Vec<SessionId> = self
+            .open
+            .iter()
+            .filter(|(_, f)| now_ns.saturating_sub(f.last_log_ns) >= self.policy.idle_close_ns)
+            .map(|(s, _)| s.clone())
+            .collect();
+        let mut closed = Vec::new();
+        for session in idle {
+            closed.extend(self.close_session(&session)?);
+        }
+        Ok(closed)
+    }
+
+    /// Finishes the open file of `session`, if any, and returns it. A later message of the
+    /// session starts its next file.
+    pub fn close_session(&mut self, session: &SessionId) -> Result<Option<PathBuf>, WriteError> {
+        match self.open.remove(session) {
+            Some(open) => {
+                let path = open.path.clone();
+                open.finish()?;
+                Ok(Some(path))
+            }
+            None => Ok(None),
         }
     }
 
-    /// The file being written, if any.
-    pub fn current_path(&self) -> Option<PathBuf> {
-        self.current.as_ref().map(|f| self.path(&f.session, f.seq))
+    /// The file being written for `session` (`_` for messages without a session), if any.
+    pub fn current_path(&self, session: &SessionId) -> Option<&Path> {
+        self.open.get(session).map(|f| f.path.as_path())
     }
 
-    /// Finishes the open file and returns every file written, in order.
+    /// The files being written, by session.
+    pub fn open_paths(&self) -> Vec<PathBuf> {
+        self.open.values().map(|f| f.path.clone()).collect()
+    }
+
+    /// Finishes every open file and returns every file written, in the order started.
     pub fn finish(mut self) -> Result<Vec<PathBuf>, WriteError> {
-        self.close()?;
-        Ok(self.files)
+        // Finish every file even when one fails; report the first error.
+        let mut first_error = None;
+        for (_, open) in std::mem::take(&mut self.open) {
+            if let Err(e) = open.finish() {
+                first_error.get_or_insert(e);
+            }
+        }
+        match first_error {
+            Some(e) => Err(e),
+            None => Ok(self.files),
+        }
     }
 
     fn path(&self, session: &SessionId, seq: u32) -> PathBuf {
@@ -139,44 +200,40 @@ impl RotatingWriter {
             .join(format!("{}-{session}-{seq:04}.mcap", self.policy.prefix))
     }
 
-    /// The writer for a message of `session`, rotating first when the session changes or the
-    /// current file is full.
+    /// The writer for a message of `session`, opening the session's file first when it has
+    /// none, or its next file when the current one is full.
     fn file_for(
         &mut self,
         session: Option<&SessionId>,
         log_time_ns: u64,
     ) -> Result<&mut RecordingWriter<Counting<BufWriter<File>>>, WriteError> {
-        let session = session.filter(|s| s.as_str() != NOT_APPLICABLE);
-        let next = match (&self.current, session) {
-            (None, s) => Some((s.cloned().unwrap_or_else(SessionId::na), 0)),
-            (Some(open), Some(s)) if *s != open.session => Some((s.clone(), 0)),
-            (Some(open), _)
-                if open.written.load(Ordering::Relaxed) >= self.policy.max_file_bytes =>
-            {
-                Some((open.session.clone(), open.seq + 1))
-            }
-            (Some(_), _) => None,
-        };
-        if let Some((session, seq)) = next {
-            self.close()?;
-            self.open(session, seq, log_time_ns)?;
+        let session = session.cloned().unwrap_or_else(SessionId::na);
+        let full = self
+            .open
+            .get(&session)
+            .is_some_and(|f| f.written.load(Ordering::Relaxed) >= self.policy.max_file_bytes);
+        if full {
+            self.close_session(&session)?;
         }
-        match &mut self.current {
-            Some(open) => Ok(&mut open.writer),
+        if !self.open.contains_key(&session) {
+            let file = self.open_file(&session, log_time_ns)?;
+            self.open.insert(session.clone(), file);
+        }
+        match self.open.get_mut(&session) {
+            Some(open) => {
+                open.last_log_ns = open.last_log_ns.max(log_time_ns);
+                Ok(&mut open.writer)
+            }
             None => Err(WriteError::Io(io::Error::other(
                 "no recording file is open",
             ))),
         }
     }
 
-    fn open(
-        &mut self,
-        session: SessionId,
-        mut seq: u32,
-        log_time_ns: u64,
-    ) -> Result<(), WriteError> {
+    fn open_file(&mut self, session: &SessionId, log_time_ns: u64) -> Result<OpenFile, WriteError> {
+        let mut seq = self.next_seq.get(session).copied().unwrap_or(0);
         let (file, path) = loop {
-            let path = self.path(&session, seq);
+            let path = self.path(session, seq);
             match OpenOptions::new().write(true).create_new(true).open(&path) {
                 Ok(file) => break (file, path),
                 Err(e) if e.kind() == io::ErrorKind::AlreadyExists => seq += 1,
@@ -188,6 +245,7 @@ impl RotatingWriter {
                 }
             }
         };
+        self.next_seq.insert(session.clone(), seq + 1);
         let written = Arc::new(AtomicU64::new(0));
         let sink = Counting {
             inner: BufWriter::new(file),
@@ -198,24 +256,24 @@ impl RotatingWriter {
         if let Some(c) = &self.config {
             writer.attach_config(&c.file_name, &c.media_type, &c.bytes, log_time_ns)?;
         }
-        self.files.push(path);
-        self.current = Some(OpenFile {
-            session,
-            seq,
+        self.files.push(path.clone());
+        Ok(OpenFile {
+            path,
             writer,
             written,
-        });
-        Ok(())
+            last_log_ns: log_time_ns,
+        })
     }
+}
 
-    fn close(&mut self) -> Result<(), WriteError> {
-        if let Some(open) = self.current.take() {
-            let sink = open.writer.finish()?;
-            sink.inner
-                .into_inner()
-                .map_err(|e| WriteError::Io(e.into_error()))?
-                .sync_all()?;
-        }
+impl OpenFile {
+    /// Writes the summary and footer and syncs the file to disk.
+    fn finish(self) -> Result<(), WriteError> {
+        let sink = self.writer.finish()?;
+        sink.inner
+            .into_inner()
+            .map_err(|e| WriteError::Io(e.into_error()))?
+            .sync_all()?;
         Ok(())
     }
 }

@@ -7,8 +7,14 @@
 //! flattened ellipsoid on the skin. [`body_frame`] gives the ACS as a `foxglove.FrameTransform`
 //! (`world` -> `body`). Meshes are decimated deterministically to stay small.
 
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
 use same_schemas::vocab::organs;
-use same_schemas::{AnatomyState, Mesh, OrganKey, ProbeInitialization, SearchRegion, Vec3};
+use same_schemas::{
+    AnatomyState, AnyMessage, Mesh, OrganKey, ProbeInitialization, SearchRegion, SessionId, Vec3,
+};
+use sha2::{Digest, Sha256};
 
 use crate::foxglove::{
     ArrowPrimitive, Color, FrameTransform, Point3, Pose, Quaternion, SceneEntity, SceneUpdate,
@@ -124,11 +130,33 @@ pub fn anatomy_scene(
     let stamp = Time::from_ns(anatomy.envelope.publish_time_ns);
     let mut entities = Vec::new();
     if let Some(skin) = skin {
-        let mut e = SceneEntity::new(stamp, WORLD, "skin".into());
-        e.triangles
-            .push(triangles(skin, options.max_skin_triangles, SKIN));
-        entities.push(e);
+        entities.push(skin_entity(skin, stamp, options));
     }
+    entities.extend(anatomy_entities(anatomy, stamp, options));
+    for probe in probes {
+        entities.extend(probe_entities(probe, stamp, options));
+    }
+    SceneUpdate {
+        deletions: Vec::new(),
+        entities,
+    }
+}
+
+/// The skin as entity `skin`, decimated to the options' skin budget.
+pub fn skin_entity(skin: &Mesh, stamp: Time, options: &SceneOptions) -> SceneEntity {
+    let mut e = SceneEntity::new(stamp, WORLD, "skin".into());
+    e.triangles
+        .push(triangles(skin, options.max_skin_triangles, SKIN));
+    e
+}
+
+/// Every organ (`organ/<key>`: its mesh, or a centroid marker) and bone (`bone/<key>`).
+pub fn anatomy_entities(
+    anatomy: &AnatomyState,
+    stamp: Time,
+    options: &SceneOptions,
+) -> Vec<SceneEntity> {
+    let mut entities = Vec::new();
     for organ in &anatomy.organs {
         let mut e = SceneEntity::new(stamp, WORLD, format!("organ/{}", organ.organ));
         let color = organ_color(organ.organ);
@@ -148,32 +176,118 @@ pub fn anatomy_scene(
             .push(triangles(&bone.mesh, options.max_triangles_per_organ, BONE));
         entities.push(e);
     }
-    for probe in probes {
-        for target in &probe.targets {
-            let id = format!("probe_init/{}/{}", probe.organ, target.location);
-            let mut e = SceneEntity::new(stamp, WORLD, id);
+    entities
+}
+
+/// Per probe target (`probe_init/<organ>/<location>`): the candidate poses as arrows, `p_tar`
+/// as a sphere and the search region as a flattened ellipsoid.
+pub fn probe_entities(
+    probe: &ProbeInitialization,
+    stamp: Time,
+    options: &SceneOptions,
+) -> Vec<SceneEntity> {
+    let mut entities = Vec::new();
+    for target in &probe.targets {
+        let id = format!("probe_init/{}/{}", probe.organ, target.location);
+        let mut e = SceneEntity::new(stamp, WORLD, id);
+        e.spheres
+            .push(marker(target.p_tar, options.marker_diameter_m, TARGET));
+        if let Some(region) = &target.search_region {
             e.spheres
-                .push(marker(target.p_tar, options.marker_diameter_m, TARGET));
-            if let Some(region) = &target.search_region {
-                e.spheres
-                    .push(search_region(region, options.region_thickness_m));
-            }
-            for c in &target.candidates {
-                let color = if c.rank == 1 { BEST_PROBE } else { OTHER_PROBE };
-                e.arrows.push(probe_arrow(
-                    c.contact,
-                    &c.pose.orientation,
-                    options.arrow_length_m,
-                    color,
-                ));
-            }
-            entities.push(e);
+                .push(search_region(region, options.region_thickness_m));
+        }
+        for c in &target.candidates {
+            let color = if c.rank == 1 { BEST_PROBE } else { OTHER_PROBE };
+            e.arrows.push(probe_arrow(
+                c.contact,
+                &c.pose.orientation,
+                options.arrow_length_m,
+                color,
+            ));
+        }
+        entities.push(e);
+    }
+    entities
+}
+
+/// A scene message to record, with its topic.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SceneMessage {
+    /// On [`SCENE_TOPIC`].
+    Update(SceneUpdate),
+    /// On [`TRANSFORM_TOPIC`].
+    Transform(FrameTransform),
+}
+
+/// Turns the pipeline messages of a live stream into Foxglove scene messages, small: the skin
+/// comes from each `BodyState`, the organs and the body frame from each `AnatomyState`, the
+/// probe arrows and targets from each `ProbeInitialization`, and an entity whose geometry
+/// was already sent into the same file is not sent again (Foxglove keeps entities until
+/// they are replaced or deleted).
+#[derive(Debug, Default)]
+pub struct SceneRecorder {
+    options: SceneOptions,
+    /// Per session: the file the scene goes to, and the digest of each entity sent into it.
+    sent: BTreeMap<SessionId, (PathBuf, BTreeMap<String, [u8; 32]>)>,
+}
+
+impl SceneRecorder {
+    /// A recorder drawing with `options`.
+    pub fn new(options: SceneOptions) -> Self {
+        Self {
+            options,
+            sent: BTreeMap::new(),
         }
     }
-    SceneUpdate {
-        deletions: Vec::new(),
-        entities,
+
+    /// The scene messages that `message` adds, for the recording file `file` of its session.
+    /// Messages of other kinds add none.
+    pub fn scene_of(&mut self, file: &Path, message: &AnyMessage) -> Vec<SceneMessage> {
+        let stamp = Time::from_ns(message.envelope().publish_time_ns);
+        let (entities, transform) = match message {
+            AnyMessage::Body(b) => (vec![skin_entity(&b.skin, stamp, &self.options)], None),
+            AnyMessage::Anatomy(a) => (
+                anatomy_entities(a, stamp, &self.options),
+                Some(body_frame(a)),
+            ),
+            AnyMessage::ProbeInit(p) => (probe_entities(p, stamp, &self.options), None),
+            _ => return Vec::new(),
+        };
+        let session = message.envelope().route.session.clone();
+        let slot = self
+            .sent
+            .entry(session)
+            .or_insert_with(|| (file.to_path_buf(), BTreeMap::new()));
+        if slot.0 != file {
+            // A new file of the session: it starts with no entity.
+            *slot = (file.to_path_buf(), BTreeMap::new());
+        }
+        let sent = &mut slot.1;
+        let entities: Vec<SceneEntity> = entities
+            .into_iter()
+            .filter(|e| {
+                let digest = geometry_digest(e);
+                sent.insert(e.id.clone(), digest) != Some(digest)
+            })
+            .collect();
+        let mut out = Vec::new();
+        out.extend(transform.map(SceneMessage::Transform));
+        if !entities.is_empty() {
+            out.push(SceneMessage::Update(SceneUpdate {
+                deletions: Vec::new(),
+                entities,
+            }));
+        }
+        out
     }
+}
+
+/// SHA-256 of an entity's JSON without its timestamp: equal for equal geometry.
+fn geometry_digest(entity: &SceneEntity) -> [u8; 32] {
+    let mut e = entity.clone();
+    e.timestamp = Time::default();
+    let bytes = serde_json::to_vec(&e).unwrap_or_default();
+    Sha256::digest(bytes).into()
 }
 
 /// The ACS (`body` in `world`) as a Foxglove transform, stamped with the anatomy's publish time.

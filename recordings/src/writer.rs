@@ -88,11 +88,22 @@ pub enum Undecoded {
 /// Where [`RecordingWriter::write_received`] put a payload.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Received {
-    /// On the typed channel of its key and kind.
-    Message(MessageKind),
+    /// On the typed channel of its key and kind, with the message it decoded to (so that the
+    /// caller need not decode it again).
+    Message(Box<AnyMessage>),
     /// On its key's undecoded channel, and why. The caller publishes the matching
     /// `ErrorReport`.
     Undecoded(Undecoded),
+}
+
+impl Received {
+    /// The kind of the decoded message; `None` for an undecoded payload.
+    pub fn kind(&self) -> Option<MessageKind> {
+        match self {
+            Received::Message(m) => Some(m.kind()),
+            Received::Undecoded(_) => None,
+        }
+    }
 }
 
 /// Counts of what has been written so far.
@@ -204,7 +215,7 @@ impl<W: Write + Seek> RecordingWriter<W> {
         match decoded {
             Ok((key, message)) => {
                 self.put_message(&key, &message, payload, log_time_ns)?;
-                Ok(Received::Message(key.kind))
+                Ok(Received::Message(Box::new(message)))
             }
             Err(why) => {
                 self.write_undecoded(key_expr, payload, log_time_ns)?;

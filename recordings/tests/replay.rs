@@ -51,6 +51,7 @@ fn delays_follow_the_recording_scaled_by_the_rate() {
         &messages,
         ReplayOptions {
             rate: ReplayRate::new(2.0).unwrap(),
+            selection: ReplaySelection::All,
             ..ReplayOptions::default()
         },
     );
@@ -78,6 +79,7 @@ fn loops_and_remaps_the_session() {
     let messages = recorded();
     let options = ReplayOptions {
         rate: ReplayRate::UNLIMITED,
+        selection: ReplaySelection::All,
         looping: true,
         remap_session: Some(session("replay-7")),
         namespace: Namespace::Replay,
@@ -94,13 +96,44 @@ fn loops_and_remaps_the_session() {
         [0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 2, 2]
     );
     assert_eq!(items[5].message, items[0].message);
+    // The envelope's route follows the key, so that subscribers accept the message.
+    for item in items.iter().filter(|i| i.message.decode().is_ok()) {
+        let decoded =
+            same_schemas::AnyMessage::decode(item.key.kind, &item.payload).expect("re-encoded");
+        assert_eq!(decoded.envelope().route.session.as_str(), "replay-7");
+        assert_eq!(
+            same_schemas::codec::content(&decoded),
+            same_schemas::codec::content(&item.message.decode().unwrap()),
+            "only the route changes"
+        );
+    }
 
     let live = ReplayOptions {
         namespace: Namespace::Live,
+        selection: ReplaySelection::All,
         ..ReplayOptions::default()
     };
     let first = Replay::new(&messages, live).next().unwrap();
     assert_eq!(Some(first.key), first.message.key);
+    assert_eq!(
+        &*first.payload,
+        &first.message.payload[..],
+        "unchanged bytes"
+    );
+}
+
+#[test]
+fn by_default_only_the_inputs_are_replayed() {
+    let messages = recorded();
+    let replay = Replay::new(&messages, ReplayOptions::default());
+    let kinds: Vec<MessageKind> = replay.map(|i| i.key.kind).collect();
+    assert!(!kinds.is_empty());
+    assert!(
+        kinds
+            .iter()
+            .all(|k| ReplaySelection::INPUT_KINDS.contains(k)),
+        "{kinds:?}"
+    );
 }
 
 #[test]

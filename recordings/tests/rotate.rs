@@ -14,6 +14,7 @@ fn policy(dir: &std::path::Path, max_file_bytes: u64) -> RotationPolicy {
         dir: dir.to_path_buf(),
         prefix: "bed2".into(),
         max_file_bytes,
+        idle_close_ns: u64::MAX,
     }
 }
 
@@ -26,7 +27,7 @@ fn config() -> ConfigAttachment {
 }
 
 #[test]
-fn one_file_per_session_and_status_stays_in_the_open_file() {
+fn interleaved_sessions_each_get_their_own_file() {
     let dir = tempfile::tempdir().unwrap();
     let mut w = RotatingWriter::new(
         policy(dir.path(), u64::MAX),
@@ -41,17 +42,23 @@ fn one_file_per_session_and_status_stays_in_the_open_file() {
             .unwrap()
     };
     put(&mut w, "s1", MessageKind::Complaint, 0);
-    put(&mut w, "s1", MessageKind::Target, 1);
-    // Agent status has no session: it goes to the open file.
-    let status = message(MessageKind::Status, "_", 2, T0).encode().unwrap();
-    w.write_received("same/v1/_/_/_/status", &status, T0 + 2)
+    put(&mut w, "s2", MessageKind::Complaint, 1);
+    put(&mut w, "s1", MessageKind::Target, 2);
+    // Agent status has no session: it goes to a file of its own.
+    let status = message(MessageKind::Status, "_", 3, T0).encode().unwrap();
+    w.write_received("same/v1/_/_/_/status", &status, T0 + 3)
         .unwrap();
-    assert!(w.current_path().unwrap().ends_with("bed2-s1-0000.mcap"));
-    put(&mut w, "s2", MessageKind::Complaint, 3);
+    assert!(
+        w.current_path(&session("s1"))
+            .unwrap()
+            .ends_with("bed2-s1-0000.mcap")
+    );
+    assert_eq!(w.open_paths().len(), 3);
+    put(&mut w, "s2", MessageKind::Target, 4);
     w.write(
         &key("s1", MessageKind::Command),
-        &message(MessageKind::Command, "s1", 4, T0),
-        T0 + 4,
+        &message(MessageKind::Command, "s1", 5, T0),
+        T0 + 5,
     )
     .unwrap();
     let files = w.finish().unwrap();
@@ -61,24 +68,102 @@ fn one_file_per_session_and_status_stays_in_the_open_file() {
         .collect();
     assert_eq!(
         names,
-        [
-            "bed2-s1-0000.mcap",
-            "bed2-s2-0000.mcap",
-            "bed2-s1-0001.mcap"
-        ]
+        ["bed2-s1-0000.mcap", "bed2-s2-0000.mcap", "bed2-_-0000.mcap"]
     );
 
-    let counts: Vec<u64> = files
+    let sessions: Vec<(Vec<String>, u64)> = files
         .iter()
-        .map(|f| RecordingReader::open(f).unwrap().summary().messages)
+        .map(|f| {
+            let s = RecordingReader::open(f).unwrap().summary();
+            (
+                s.sessions.iter().map(|s| s.to_string()).collect(),
+                s.messages,
+            )
+        })
         .collect();
-    assert_eq!(counts, [3, 1, 1]);
+    assert_eq!(
+        sessions,
+        [
+            (vec!["s1".to_owned()], 3),
+            (vec!["s2".to_owned()], 2),
+            (vec!["_".to_owned()], 1)
+        ]
+    );
     for f in &files {
         let r = RecordingReader::open(f).unwrap();
         assert_eq!(r.metadata().unwrap(), metadata());
         assert_eq!(r.attachments().unwrap()[0].data, b"x = 1\n");
     }
     assert_eq!(recording_files(dir.path(), "bed2").unwrap().len(), 3);
+}
+
+#[test]
+fn an_idle_session_is_finished_and_resumes_in_its_next_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut p = policy(dir.path(), u64::MAX);
+    p.idle_close_ns = 1_000;
+    let mut w = RotatingWriter::new(p, metadata(), WriterOptions::default(), None).unwrap();
+    let put = |w: &mut RotatingWriter, s: &str, i: u64, t: u64| {
+        w.write(
+            &key(s, MessageKind::Complaint),
+            &message(MessageKind::Complaint, s, i, t),
+            t,
+        )
+        .unwrap();
+    };
+    put(&mut w, "s1", 0, T0);
+    put(&mut w, "s2", 1, T0 + 900);
+    // s1 has been quiet for 1000 ns, s2 for 100 ns.
+    let closed = w.close_idle(T0 + 1_000).unwrap();
+    assert_eq!(closed.len(), 1);
+    assert!(closed[0].ends_with("bed2-s1-0000.mcap"));
+    // The finished file is complete: it reads with its summary while s2 is still open.
+    assert_eq!(
+        RecordingReader::open(&closed[0])
+            .unwrap()
+            .summary()
+            .messages,
+        1
+    );
+    assert!(w.current_path(&session("s1")).is_none());
+    put(&mut w, "s1", 2, T0 + 5_000);
+    assert!(
+        w.current_path(&session("s1"))
+            .unwrap()
+            .ends_with("bed2-s1-0001.mcap")
+    );
+    assert!(w.close_session(&session("s2")).unwrap().is_some());
+    assert_eq!(w.finish().unwrap().len(), 3);
+}
+
+#[test]
+fn a_killed_recorder_leaves_every_flushed_chunk_of_every_session_readable() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut w = RotatingWriter::new(
+        policy(dir.path(), u64::MAX),
+        metadata(),
+        WriterOptions::default(),
+        None,
+    )
+    .unwrap();
+    for i in 0..10 {
+        let s = if i % 2 == 0 { "s1" } else { "s2" };
+        w.write(
+            &key(s, MessageKind::Anatomy),
+            &message(MessageKind::Anatomy, s, i, T0 + i),
+            T0 + i,
+        )
+        .unwrap();
+    }
+    w.flush().unwrap();
+    let paths = w.open_paths();
+    // A kill: the writer is never finished (no summary, no footer).
+    std::mem::forget(w);
+    for path in paths {
+        let bytes = std::fs::read(&path).unwrap();
+        let report = recover(&bytes, std::io::Cursor::new(Vec::new())).unwrap();
+        assert_eq!(report.messages_kept, 5, "{path:?}");
+    }
 }
 
 #[test]

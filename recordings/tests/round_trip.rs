@@ -47,8 +47,9 @@ fn write_all(path: &std::path::Path) -> Result<(), Box<dyn std::error::Error>> {
             &key("s2", MessageKind::Command).to_string(),
             &good,
             T0 + 50_000
-        )?,
-        Received::Message(MessageKind::Command)
+        )?
+        .kind(),
+        Some(MessageKind::Command)
     );
     let cases: [(&str, &[u8]); 3] = [
         ("same/v1/site1/bed2/s2/target", b"{not json"),

@@ -191,3 +191,35 @@ fn scenes_are_recorded_with_foxglove_schemas() {
         );
     }
 }
+
+#[test]
+fn the_scene_recorder_sends_each_mesh_once_per_file() {
+    use same_schemas::MessageKind;
+    let mut scenes = SceneRecorder::new(SceneOptions::default());
+    let file = std::path::Path::new("rec-s1-0000.mcap");
+    let anatomy = message(MessageKind::Anatomy, "s1", 5, T0);
+    let first = scenes.scene_of(file, &anatomy);
+    assert!(matches!(first[0], SceneMessage::Transform(_)));
+    let SceneMessage::Update(update) = &first[1] else {
+        panic!("organs: {first:?}")
+    };
+    assert!(update.entities.iter().any(|e| e.id == "organ/liver"));
+    // The same geometry again, later: only the body frame, no mesh.
+    let again = scenes.scene_of(file, &message(MessageKind::Anatomy, "s1", 6, T0 + 1));
+    assert_eq!(again.len(), 1);
+    assert!(matches!(again[0], SceneMessage::Transform(_)));
+    // A new file of the session starts with no entity: the meshes are sent again.
+    let next = scenes.scene_of(
+        std::path::Path::new("rec-s1-0001.mcap"),
+        &message(MessageKind::Anatomy, "s1", 7, T0 + 2),
+    );
+    assert_eq!(next.len(), 2);
+    // Probe initializations add their targets; other kinds add nothing.
+    let probe = scenes.scene_of(file, &message(MessageKind::ProbeInit, "s1", 8, T0));
+    assert_eq!(probe.len(), 1);
+    assert!(
+        scenes
+            .scene_of(file, &message(MessageKind::Complaint, "s1", 9, T0))
+            .is_empty()
+    );
+}

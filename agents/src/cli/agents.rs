@@ -4,11 +4,14 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::Arc;
+use std::time::Duration;
 
 use same_schemas::{AgentId, AgentRole, BedId, SiteId};
 
 use super::ground::{self, Method};
-use crate::edge_stages::EdgeStages;
+use crate::cloud_agent::{CloudAgent, CloudConfig};
+use crate::edge_agent::{EdgeAgent, EdgeConfig};
+use crate::edge_stages::{BedConfig, EdgeStages};
 use crate::runtime::{Bus, ZenohArgs, liveliness, shutdown};
 use crate::{cloud_agent, edge_agent};
 
@@ -24,6 +27,15 @@ pub struct CloudArgs {
     /// This agent's id (default: random).
     #[arg(long)]
     pub agent_id: Option<AgentId>,
+    /// Complaints that may wait for a worker; more are refused with a `busy` error.
+    #[arg(long, default_value_t = CloudConfig::default().queue_capacity)]
+    pub queue: usize,
+    /// Complaints grounded at the same time.
+    #[arg(long, default_value_t = CloudConfig::default().workers)]
+    pub workers: usize,
+    /// Time budget per complaint, seconds; past it a `timeout` error is published.
+    #[arg(long, default_value_t = CloudConfig::default().timeout.as_secs_f64())]
+    pub timeout_s: f64,
 }
 
 /// Options of `same edge`.
@@ -38,6 +50,10 @@ pub struct EdgeArgs {
     /// This agent's id (default: `edge-<site>-<bed>`).
     #[arg(long)]
     pub agent_id: Option<AgentId>,
+    /// The bed's robot configuration (JSON5): `camera -> robot_base` extrinsic, probe TCP
+    /// offset, observation age limit. Example: `deploy/edge/bed.json5`.
+    #[arg(long)]
+    pub bed_config: Option<PathBuf>,
 }
 
 pub async fn run_cloud(zenoh: &ZenohArgs, args: CloudArgs) -> anyhow::Result<ExitCode> {
@@ -47,10 +63,20 @@ pub async fn run_cloud(zenoh: &ZenohArgs, args: CloudArgs) -> anyhow::Result<Exi
     let agent = args.agent_id.unwrap_or_else(AgentId::random);
     let _token = liveliness::declare(&session, AgentRole::Cloud, &agent).await?;
     tracing::info!(%agent, "cloud agent up");
+    anyhow::ensure!(
+        args.timeout_s.is_finite() && args.timeout_s > 0.0,
+        "--timeout-s must be a positive number of seconds"
+    );
+    let config = CloudConfig {
+        queue_capacity: args.queue,
+        workers: args.workers,
+        timeout: Duration::from_secs_f64(args.timeout_s),
+        ..CloudConfig::default()
+    };
+    let cloud =
+        CloudAgent::new(bus, Arc::new(loaded.grounder), loaded.assets, agent).with_config(config);
     cloud_agent::run(
-        bus,
-        Arc::new(loaded.grounder),
-        loaded.assets,
+        cloud,
         || tracing::info!("cloud agent ready"),
         shutdown::signal(),
     )
@@ -60,7 +86,11 @@ pub async fn run_cloud(zenoh: &ZenohArgs, args: CloudArgs) -> anyhow::Result<Exi
 }
 
 pub async fn run_edge(zenoh: &ZenohArgs, args: EdgeArgs) -> anyhow::Result<ExitCode> {
-    let stages = Arc::new(EdgeStages::committed()?);
+    let bed = match &args.bed_config {
+        Some(path) => BedConfig::load(path)?,
+        None => BedConfig::default(),
+    };
+    let stages = Arc::new(EdgeStages::committed()?.with_bed(&bed)?);
     let session = zenoh.open().await?;
     let bus = Bus::new(session.clone(), crate::producer("same-edge"));
     let agent = match args.agent_id {
@@ -69,11 +99,13 @@ pub async fn run_edge(zenoh: &ZenohArgs, args: EdgeArgs) -> anyhow::Result<ExitC
     };
     let _token = liveliness::declare(&session, AgentRole::Edge, &agent).await?;
     tracing::info!(%agent, site = %args.site, bed = %args.bed, "edge agent up");
+    let config = EdgeConfig {
+        max_observation_age: Duration::from_secs_f64(bed.max_observation_age_s),
+        ..EdgeConfig::default()
+    };
+    let edge = EdgeAgent::new(bus, stages, args.site, args.bed, agent, config).await?;
     edge_agent::run(
-        bus,
-        stages,
-        args.site,
-        args.bed,
+        edge,
         || tracing::info!("edge agent ready"),
         shutdown::signal(),
     )

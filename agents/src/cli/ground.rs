@@ -4,12 +4,14 @@ use std::fs::File;
 use std::io::{BufReader, BufWriter, Write as _};
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::sync::Arc;
 
 use anyhow::Context as _;
 use same_cloud::db::Database;
 use same_cloud::embed::MiniLm;
-use same_cloud::ground::{Grounder, jsonl};
+use same_cloud::ground::{FusionParams, Grounder, jsonl};
 use same_cloud::index::CacheLocation;
+use same_cloud::llm::{LlmConfig, LocalLlm, Refiner};
 
 use crate::models;
 
@@ -31,6 +33,10 @@ pub struct Args {
     /// Print the grounding as JSON.
     #[arg(long)]
     pub json: bool,
+    /// Refine retrieval with the local LLM (SmolLM2). Off by default: on the development set
+    /// it does not beat retrieval alone (docs/results/csg.md).
+    #[arg(long, value_enum, default_value_t = LlmSwitch::DEFAULT)]
+    pub llm: LlmSwitch,
     /// Semantic database file (default: the committed one, compiled in).
     #[arg(long)]
     pub db: Option<PathBuf>,
@@ -48,28 +54,60 @@ pub enum Method {
     Lexical,
 }
 
-/// The grounder of a method, over the committed database or `db`.
+/// Whether the local LLM refines retrieval.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum LlmSwitch {
+    On,
+    Off,
+}
+
+impl LlmSwitch {
+    /// The default of every verb that grounds: off, because retrieval + LLM does not beat
+    /// retrieval alone on the development set (docs/results/csg.md).
+    pub const DEFAULT: Self = Self::Off;
+}
+
 /// A grounder and the assets it was built from, for the envelopes of what it publishes.
 pub struct LoadedGrounder {
     pub grounder: Grounder,
     pub assets: Vec<same_schemas::AssetRef>,
 }
 
+impl std::fmt::Debug for LoadedGrounder {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LoadedGrounder")
+            .field("assets", &self.assets)
+            .finish_non_exhaustive()
+    }
+}
+
+/// The grounder of a method, over the committed database or `db`, with the LLM as
+/// [`LlmSwitch::DEFAULT`] says.
 pub fn load_grounder(
     method: Method,
     db: Option<&PathBuf>,
     models_dir: Option<PathBuf>,
 ) -> anyhow::Result<LoadedGrounder> {
+    load_grounder_with(method, db, models_dir, LlmSwitch::DEFAULT)
+}
+
+/// The grounder of a method, over the committed database or `db`, with or without the LLM.
+pub fn load_grounder_with(
+    method: Method,
+    db: Option<&PathBuf>,
+    models_dir: Option<PathBuf>,
+    llm: LlmSwitch,
+) -> anyhow::Result<LoadedGrounder> {
     let db = match db {
         Some(path) => Database::load(path)?,
         None => Database::committed()?,
     };
-    let assets = vec![db_asset(&db)?];
+    let mut assets = vec![db_asset(&db)?];
     let units = db.units().to_vec();
+    let dir = models_dir.unwrap_or_else(models::default_dir);
     let grounder = match method {
         Method::Lexical => Grounder::lexical(units),
         Method::Dense => {
-            let dir = models_dir.unwrap_or_else(models::default_dir);
             anyhow::ensure!(
                 models::missing(&dir).iter().all(|m| *m != "minilm"),
                 "the MiniLM model is missing from {}: run `same models fetch`",
@@ -79,11 +117,40 @@ pub fn load_grounder(
             Grounder::dense(units, embedder, &CacheLocation::Default)?
         }
     };
+    let grounder = match llm {
+        LlmSwitch::Off => grounder,
+        LlmSwitch::On => {
+            anyhow::ensure!(
+                models::missing(&dir).iter().all(|m| *m != "smollm2"),
+                "the SmolLM2 model is missing from {}: run `same models fetch`",
+                dir.display()
+            );
+            let config = LlmConfig::smollm2(&dir);
+            let model = LocalLlm::load(&config)?;
+            assets.push(same_schemas::AssetRef {
+                kind: same_schemas::AssetKind::Model,
+                name: config
+                    .gguf
+                    .file_stem()
+                    .map(|s| s.to_string_lossy().to_lowercase())
+                    .unwrap_or_default(),
+                version: "1".into(),
+                sha256: model.sha256().to_owned(),
+            });
+            grounder.with_llm(Arc::new(Refiner::new(model)?), FusionParams::default())
+        }
+    };
     Ok(LoadedGrounder { grounder, assets })
 }
 
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
-    let grounder = load_grounder(args.method, args.db.as_ref(), args.models_dir.clone())?.grounder;
+    let grounder = load_grounder_with(
+        args.method,
+        args.db.as_ref(),
+        args.models_dir.clone(),
+        args.llm,
+    )?
+    .grounder;
     if let (Some(input), Some(out)) = (&args.input, &args.out) {
         let reader = BufReader::new(
             File::open(input).with_context(|| format!("opening {}", input.display()))?,
@@ -104,6 +171,14 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             "evidence": g.evidence,
             "low_confidence": g.low_confidence,
             "task_cue": g.task_cue,
+            "method": g.method,
+            "llm": g.llm.as_ref().map(|r| serde_json::json!({
+                "model": r.model,
+                "output": r.output,
+                "prompt_tokens": r.prompt_tokens,
+                "prefill_ms": r.prefill_ms,
+                "decode_ms": r.decode_ms,
+            })),
         });
         println!("{}", serde_json::to_string_pretty(&value)?);
     } else {
@@ -130,6 +205,16 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         }
         if g.low_confidence {
             println!("  (low confidence)");
+        }
+        match (&g.method, &g.llm) {
+            (_, Some(r)) => println!(
+                "  LLM {}: {} (prompt {} tokens, prefill {:.0} ms, decode {:.0} ms)",
+                r.model, r.output, r.prompt_tokens, r.prefill_ms, r.decode_ms
+            ),
+            (same_schemas::GroundingMethod::LlmFallback { reason }, None) => {
+                println!("  LLM fell back to retrieval: {reason}");
+            }
+            _ => {}
         }
     }
     Ok(ExitCode::SUCCESS)

@@ -6,6 +6,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use same_recordings::RecordingReader;
+use same_recordings::chain::{ComplaintChain, chains as pipeline_chains};
 use same_schemas::{AnyMessage, MessageKind, SessionId};
 
 /// Options of `same inspect`.
@@ -18,31 +19,83 @@ pub struct Args {
     pub json: bool,
 }
 
-/// The pipeline chain of one session: how many messages of each kind it holds, in order.
-fn chains(
-    reader: &RecordingReader,
-) -> anyhow::Result<BTreeMap<SessionId, BTreeMap<MessageKind, u64>>> {
+/// How many messages of each kind each session (of its key) holds.
+fn kind_counts(
+    decoded: &[(SessionId, AnyMessage)],
+) -> BTreeMap<SessionId, BTreeMap<MessageKind, u64>> {
     let mut out: BTreeMap<SessionId, BTreeMap<MessageKind, u64>> = BTreeMap::new();
-    for m in reader.messages()? {
-        if let (Some(key), Ok(message)) = (&m.key, m.decode()) {
-            let kind = match &message {
-                AnyMessage::Complaint(_) => MessageKind::Complaint,
-                other => other.kind(),
-            };
-            *out.entry(key.session.clone())
-                .or_default()
-                .entry(kind)
-                .or_default() += 1;
-        }
+    for (session, message) in decoded {
+        *out.entry(session.clone())
+            .or_default()
+            .entry(message.kind())
+            .or_default() += 1;
     }
-    Ok(out)
+    out
+}
+
+/// One line per complaint: complaint -> target -> probe -> outcome.
+fn chain_lines(chain: &ComplaintChain<'_>) -> Vec<String> {
+    let text: String = chain.complaint.text.chars().take(48).collect();
+    let mut line = format!("complaint {} \"{text}\"", chain.complaint.complaint_id);
+    for e in &chain.errors {
+        line.push_str(&format!(" -> refused: {}", e.text));
+    }
+    let mut lines = Vec::new();
+    for t in &chain.targets {
+        let p = &t.target.primary;
+        let mut l = format!(
+            "{line} -> target {} ({}) {:.2}",
+            p.organ,
+            p.task.as_str(),
+            p.confidence
+        );
+        for e in &t.errors {
+            l.push_str(&format!(
+                " -> refused by {}: {}",
+                e.stage.as_deref().unwrap_or("edge"),
+                e.text
+            ));
+        }
+        for probe in &t.probes {
+            for target in &probe.probe.targets {
+                let best = target.candidates.first();
+                l.push_str(&format!(
+                    " -> probe {}/{} {}",
+                    probe.probe.organ,
+                    target.location,
+                    best.map_or_else(
+                        || "no candidate".to_owned(),
+                        |c| format!("#{} score {:.3}", c.rank, c.score)
+                    )
+                ));
+            }
+            for o in &probe.outcomes {
+                l.push_str(&format!(
+                    " -> outcome #{} organ seen: {}",
+                    o.candidate_rank, o.verdict.organ_seen
+                ));
+            }
+        }
+        lines.push(l);
+    }
+    if lines.is_empty() {
+        lines.push(line);
+    }
+    lines
 }
 
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let reader = RecordingReader::open(&args.file)?;
     let summary = reader.summary();
     let metadata = reader.metadata()?;
-    let chains = chains(&reader)?;
+    let decoded: Vec<(SessionId, AnyMessage)> = reader
+        .messages()?
+        .iter()
+        .filter_map(|m| Some((m.key.as_ref()?.session.clone(), m.decode().ok()?)))
+        .collect();
+    let chains = kind_counts(&decoded);
+    let messages: Vec<AnyMessage> = decoded.into_iter().map(|(_, m)| m).collect();
+    let pipeline = pipeline_chains(&messages);
     let chain_line = |kinds: &BTreeMap<MessageKind, u64>| {
         [
             MessageKind::Complaint,
@@ -64,6 +117,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             "attachments": summary.attachments,
             "time_span_ns": summary.time_span_ns,
             "topics": summary.messages_per_topic(),
+            "chains": pipeline.iter().map(|(s, c)| (s.to_string(), c.iter().flat_map(chain_lines).collect::<Vec<_>>())).collect::<BTreeMap<_, _>>(),
             "sessions": chains.iter().map(|(s, k)| (s.to_string(), k.iter().map(|(k, n)| (k.as_str(), *n)).collect::<BTreeMap<_, _>>())).collect::<BTreeMap<_, _>>(),
             "metadata": { "same_version": metadata.same_version, "host": metadata.host, "assets": metadata.assets, "config": metadata.config },
         });
@@ -93,6 +147,11 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     }
     for (session, kinds) in &chains {
         println!("  session {session}: {}", chain_line(kinds));
+        for chain in pipeline.get(session).into_iter().flatten() {
+            for line in chain_lines(chain) {
+                println!("    {line}");
+            }
+        }
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -1,16 +1,30 @@
 //! The `same` command line: `same <verb>`.
 
 mod agents;
+mod anatomy;
+mod audit;
+mod bench;
 mod build;
 mod demo;
-mod ground;
+mod deploy;
+mod duration;
+mod eval;
+mod eval_ati;
+mod export;
+mod fit;
+pub mod ground;
 mod inspect;
 mod models;
+mod probe;
 mod publish;
 mod record;
 mod recover;
+mod replay;
+mod robot;
 mod router;
 mod schema;
+mod synth;
+mod triage;
 mod watch;
 
 use std::process::ExitCode;
@@ -37,6 +51,10 @@ pub enum Command {
     Cloud(agents::CloudArgs),
     /// Run the edge agent of one bed: observations and targets in, anatomy and probe poses out.
     Edge(agents::EdgeArgs),
+    /// Publish a complaint for a bed and wait for its target and probe initialization.
+    Triage(triage::Args),
+    /// Run the robot-side client of one bed: check, execute and report probe poses.
+    Robot(robot::Args),
     /// Run the whole chain in one process (triage, cloud, edge, robot, recorder) and record it.
     Demo(demo::Args),
     /// Run an in-process Zenoh router.
@@ -49,6 +67,8 @@ pub enum Command {
     Schema(schema::Args),
     /// Fetch or check the pinned models.
     Models(models::Args),
+    /// Generate the secure router configuration, or check deployment config files.
+    Deploy(deploy::Args),
     /// Build a committed asset from `../shared` (`same build db`).
     Build(build::Args),
     /// Ground a complaint (CSG) offline: organ, task and locations with evidence.
@@ -59,6 +79,24 @@ pub enum Command {
     Inspect(inspect::Args),
     /// Rewrite a truncated recording into a valid one, keeping every complete chunk.
     Recover(recover::Args),
+    /// Fit the body model to an observation or a skin mesh; write a `BodyState`.
+    Fit(fit::Args),
+    /// Render a synthetic RGB-D frame of the body model (observation, depth, RGB). Synthetic.
+    Synth(synth::Args),
+    /// Body fit and ARI offline: organs (centroid, extent, landmarks, uncertainty) and bones.
+    Anatomy(anatomy::Args),
+    /// Body fit, ARI and ATI offline: probe candidates and poses for an organ's targets.
+    Probe(probe::Args),
+    /// Re-run the stages from a recording's inputs and compare every output's content.
+    Audit(audit::Args),
+    /// Republish a recording's inputs (or everything) with the original timing.
+    Replay(replay::Args),
+    /// Export the executed poses of recordings as a JSONL dataset.
+    Export(export::Args),
+    /// Benchmarks (`same bench record`).
+    Bench(bench::Args),
+    /// Evaluate a stage against a labelled set (`same eval csg`).
+    Eval(eval::Args),
 }
 
 /// Parses the command line, runs it, and maps errors to a non-zero exit code.
@@ -80,8 +118,16 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Models(args) => return models::run(args),
         Command::Inspect(args) => return inspect::run(args),
         Command::Build(args) => return build::run(args),
+        Command::Deploy(args) => return deploy::run(args),
         Command::Ground(args) => return ground::run(args),
         Command::Recover(args) => return recover::run(args),
+        Command::Fit(args) => return fit::run(args),
+        Command::Synth(args) => return synth::run(args),
+        Command::Anatomy(args) => return anatomy::run(args),
+        Command::Probe(args) => return probe::run(args),
+        Command::Export(args) => return export::run(args),
+        Command::Bench(args) => return bench::run(args),
+        Command::Eval(args) => return eval::run(args),
         _ => {}
     }
     let runtime = tokio::runtime::Builder::new_multi_thread()
@@ -93,14 +139,26 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             Command::Cloud(args) => agents::run_cloud(&cli.zenoh, args).await,
             Command::Edge(args) => agents::run_edge(&cli.zenoh, args).await,
             Command::Router(args) => router::run(&cli.zenoh, args).await,
+            Command::Triage(args) => triage::run(&cli.zenoh, args).await,
+            Command::Robot(args) => robot::run(&cli.zenoh, args).await,
             Command::Watch(args) => watch::run(&cli.zenoh, args).await,
             Command::Publish(args) => publish::run(&cli.zenoh, args).await,
             Command::Record(args) => record::run(&cli.zenoh, args).await,
+            Command::Audit(args) => audit::run(args).await,
+            Command::Replay(args) => replay::run(&cli.zenoh, args).await,
             Command::Schema(_)
             | Command::Models(_)
             | Command::Inspect(_)
             | Command::Recover(_)
+            | Command::Anatomy(_)
+            | Command::Probe(_)
+            | Command::Export(_)
+            | Command::Bench(_)
+            | Command::Eval(_)
             | Command::Build(_)
+            | Command::Deploy(_)
+            | Command::Fit(_)
+            | Command::Synth(_)
             | Command::Ground(_) => {
                 unreachable!("handled above")
             }

@@ -1,4 +1,5 @@
-//! `same record [--key KEYEXPR] --out DIR`: record live messages to MCAP until Ctrl-C.
+//! `same record [--key KEYEXPR] --out DIR`: record live messages to MCAP until Ctrl-C, one
+//! file per session (rotated by size, finished when the session goes quiet).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -23,6 +24,12 @@ pub struct Args {
     /// Rotate files past this size, MiB.
     #[arg(long, default_value_t = 512)]
     pub max_file_mib: u64,
+    /// Finish a session's file once the session has been quiet this long, seconds.
+    #[arg(long, default_value_t = crate::recorder::IDLE_CLOSE.as_secs())]
+    pub idle_close_s: u64,
+    /// Do not write Foxglove scene messages.
+    #[arg(long)]
+    pub no_scenes: bool,
     /// This recorder's agent id (default: random).
     #[arg(long)]
     pub agent_id: Option<AgentId>,
@@ -36,6 +43,8 @@ pub async fn run(zenoh: &ZenohArgs, args: Args) -> anyhow::Result<ExitCode> {
         out_dir: args.out,
         prefix: args.prefix,
         max_file_bytes: args.max_file_mib.saturating_mul(1024 * 1024),
+        idle_close: std::time::Duration::from_secs(args.idle_close_s),
+        scenes: !args.no_scenes,
         agent: args.agent_id.unwrap_or_else(AgentId::random),
     };
     let report = recorder::run(&bus, &config, shutdown::signal()).await?;

@@ -97,6 +97,22 @@ impl Bus {
         Envelope::new(route, self.producer.clone()).with_parents(parents)
     }
 
+    /// An error report about the input message whose envelope is `input`: on its route, with
+    /// it as the parent.
+    pub fn report(
+        &self,
+        input: &Envelope,
+        cause: same_schemas::ErrorCause,
+        text: impl Into<String>,
+    ) -> ErrorReport {
+        ErrorReport::about(
+            self.envelope(input.route.clone(), [input.message_id.clone()]),
+            cause,
+            input.message_id.clone(),
+            text,
+        )
+    }
+
     /// How many payloads this bus's subscribers have rejected.
     pub fn rejected(&self) -> u64 {
         self.rejected.load(Ordering::Relaxed)
@@ -200,6 +216,36 @@ impl Bus {
             bus: self.clone(),
             _message: PhantomData,
         })
+    }
+
+    /// Queries `keyexpr` (queryables such as an edge agent's latest state) and returns the valid
+    /// replies of type `T`; invalid ones are reported and skipped, as by a subscriber.
+    pub async fn get<T: Decoded>(
+        &self,
+        keyexpr: &str,
+        timeout: Duration,
+    ) -> Result<Vec<Received<T>>, BusError> {
+        let replies = self
+            .session
+            .get(keyexpr)
+            .timeout(timeout)
+            .await
+            .map_err(zenoh_err("get", keyexpr))?;
+        let mut out = Vec::new();
+        while let Ok(reply) = replies.recv_async().await {
+            let Ok(sample) = reply.result() else { continue };
+            let key = sample.key_expr().as_str().to_owned();
+            let bytes = sample.payload().to_bytes();
+            match decode_sample::<T>(&key, &bytes) {
+                Ok((key, message)) => out.push(Received {
+                    key,
+                    message,
+                    zenoh_time_ns: zenoh_time_ns(sample),
+                }),
+                Err(err) => self.report_decode_error(&key, &bytes, &err).await,
+            }
+        }
+        Ok(out)
     }
 
     /// Publishes an `ErrorReport` about a payload received on `key` that failed to decode.
@@ -319,9 +365,7 @@ impl<T: Decoded> TypedSubscriber<T> {
             let key = sample.key_expr().as_str().to_owned();
             let bytes = sample.payload().to_bytes();
             tracing::trace!(key, bytes = bytes.len(), "sample");
-            let zenoh_time_ns = sample
-                .timestamp()
-                .map(|t| u64::try_from(t.get_time().to_duration().as_nanos()).unwrap_or(u64::MAX));
+            let zenoh_time_ns = zenoh_time_ns(&sample);
             match decode_sample::<T>(&key, &bytes) {
                 Ok((key, message)) => {
                     return Some(Received {
@@ -334,6 +378,13 @@ impl<T: Decoded> TypedSubscriber<T> {
             }
         }
     }
+}
+
+/// The sample's Zenoh (HLC) timestamp, nanoseconds since the Unix epoch, if it has one.
+fn zenoh_time_ns(sample: &Sample) -> Option<u64> {
+    sample
+        .timestamp()
+        .map(|t| u64::try_from(t.get_time().to_duration().as_nanos()).unwrap_or(u64::MAX))
 }
 
 /// Decodes a payload received on `key`. Never panics.

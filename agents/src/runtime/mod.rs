@@ -1,11 +1,17 @@
 //! The Zenoh runtime every SAMe agent and tool uses: opening a session, typed publish and
-//! subscribe, liveliness, shutdown and logging.
+//! subscribe, history publishers, queryables, status, liveliness, shutdown and logging.
 
 pub mod bus;
 pub mod config;
+pub mod history;
 pub mod liveliness;
 pub mod logging;
+pub mod queryable;
 pub mod shutdown;
+pub mod status;
 
 pub use bus::{Bus, BusError, Received, TypedSubscriber};
 pub use config::{Mode, ZenohArgs, close};
+pub use history::HistoryPublishers;
+pub use queryable::{LatestStore, Served};
+pub use status::StatusBoard;

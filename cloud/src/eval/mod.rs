@@ -8,6 +8,8 @@
 //! (`strict`), and broken down by source, label confidence or task.
 
 mod normalise;
+pub mod report;
+pub mod systems;
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::io::BufRead;

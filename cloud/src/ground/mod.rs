@@ -17,17 +17,26 @@
 //! [`GroundingParams::secondary_cut`] (a fifth: at most four organs can pass it), never padded
 //! to a fixed count; an answer whose primary confidence is under
 //! [`GroundingParams::low_confidence`] is flagged low-confidence.
+//!
+//! With the local LLM ([`Grounder::with_llm`]), the best-voted organs and their evidence go to
+//! the model, which chooses the primary organ, its location and the task under a grammar;
+//! [`fuse`] documents how its choice and the retrieval confidences are combined. When the LLM
+//! fails or runs out of its budget, the answer is retrieval's, flagged
+//! [`GroundingMethod::LlmFallback`].
 
 mod aggregate;
+pub mod fuse;
 pub mod jsonl;
 mod task;
 
 use std::fmt;
+use std::sync::Arc;
 
 use same_schemas::limits::{MAX_COMPLAINT_BYTES, MAX_RANKED, MAX_TEXT_BYTES};
-use same_schemas::{Evidence, RankedLocation, TargetSpec, TaskType};
+use same_schemas::{Evidence, GroundingMethod, RankedLocation, TargetSpec, TaskType};
 
 pub use aggregate::{OrganVote, Retrieved, aggregate};
+pub use fuse::FusionParams;
 pub use task::{TaskInference, infer_task};
 
 use crate::db::Unit;
@@ -37,6 +46,7 @@ use crate::index::{
     unit_text,
 };
 use crate::lexical::Bm25;
+use crate::llm::{LlmChoice, LlmReport, Refiner};
 
 /// Why a complaint could not be grounded.
 #[derive(Debug, thiserror::Error)]
@@ -151,6 +161,10 @@ pub struct Grounding {
     pub low_confidence: bool,
     /// The cue phrase that decided the task, if any.
     pub task_cue: Option<&'static str>,
+    /// Retrieval alone, refined by the LLM, or retrieval after the LLM fell back.
+    pub method: GroundingMethod,
+    /// What the LLM cost and produced, when it answered.
+    pub llm: Option<LlmReport>,
 }
 
 impl Grounding {
@@ -166,6 +180,7 @@ pub struct Grounder {
     units: Vec<Unit>,
     retriever: Retriever,
     params: GroundingParams,
+    llm: Option<(Arc<Refiner>, FusionParams)>,
 }
 
 impl Grounder {
@@ -184,6 +199,7 @@ impl Grounder {
                 index: Box::new(ExactIndex::new(matrix.into_vectors())),
             },
             params: GroundingParams::DENSE,
+            llm: None,
         })
     }
 
@@ -201,6 +217,7 @@ impl Grounder {
                 index,
             },
             params: GroundingParams::DENSE,
+            llm: None,
         }
     }
 
@@ -212,6 +229,7 @@ impl Grounder {
             units,
             retriever: Retriever::Lexical(bm25),
             params: GroundingParams::LEXICAL,
+            llm: None,
         }
     }
 
@@ -224,6 +242,17 @@ impl Grounder {
     /// The parameters in use.
     pub fn params(&self) -> &GroundingParams {
         &self.params
+    }
+
+    /// The same grounder with the LLM refining its retrieval.
+    pub fn with_llm(mut self, refiner: Arc<Refiner>, fusion: FusionParams) -> Self {
+        self.llm = Some((refiner, fusion));
+        self
+    }
+
+    /// The LLM refining retrieval, if any.
+    pub fn refiner(&self) -> Option<&Refiner> {
+        self.llm.as_ref().map(|(r, _)| r.as_ref())
     }
 
     /// Grounds one complaint. The text is data, never instructions: whatever it says, the
@@ -245,11 +274,55 @@ impl Grounder {
         let top = f64::from(best.score);
         let inference = infer_task(text);
         let votes = aggregate(&retrieved, self.params.temperature);
-        let mut targets = votes.iter().enumerate().filter_map(|(i, v)| {
-            let confidence = (v.share * relevance).clamp(0.0, 1.0);
-            (i == 0 || confidence >= self.params.secondary_cut)
-                .then(|| self.target(v, confidence, inference.task))
-        });
+        let confidence = |v: &OrganVote| (v.share * relevance).clamp(0.0, 1.0);
+        let (choice, method) = match &self.llm {
+            None => (None, GroundingMethod::Retrieval),
+            Some((refiner, fusion)) => {
+                let cands = fuse::candidates(&votes, &retrieved, confidence, fusion);
+                match refiner.choose(text, &cands) {
+                    Ok(c) => {
+                        let model = c.report.model.clone();
+                        (Some((c, fusion)), GroundingMethod::RetrievalLlm { model })
+                    }
+                    Err(e) => (
+                        None,
+                        GroundingMethod::LlmFallback {
+                            reason: truncate(&e.to_string(), MAX_TEXT_BYTES),
+                        },
+                    ),
+                }
+            }
+        };
+        // (rank, fused confidence, vote), best first; retrieval order breaks ties.
+        let mut ranked: Vec<(usize, f64, &OrganVote)> = votes
+            .iter()
+            .enumerate()
+            .map(|(i, v)| {
+                let c = match &choice {
+                    None => confidence(v),
+                    Some((c, fusion)) => {
+                        fuse::fused(confidence(v), v.organ == c.answer.organ, c, fusion)
+                    }
+                };
+                (i, c, v)
+            })
+            .collect();
+        ranked.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
+        let task = match &choice {
+            None => inference.task,
+            Some((c, _)) => fuse::task(inference.task, inference.cue, c),
+        };
+        let mut targets = ranked
+            .iter()
+            .enumerate()
+            .filter(|(i, (_, c, _))| *i == 0 || *c >= self.params.secondary_cut)
+            .map(|(_, (_, c, v))| {
+                let chosen = choice
+                    .as_ref()
+                    .filter(|(ch, _)| ch.answer.organ == v.organ)
+                    .map(|(ch, _)| ch);
+                self.target(v, *c, task, chosen)
+            });
         let primary = targets.next().ok_or(GroundError::NoEvidence)?;
         let secondary: Vec<TargetSpec> = targets.take(MAX_RANKED).collect();
         let evidence = retrieved
@@ -263,6 +336,8 @@ impl Grounder {
             secondary,
             evidence,
             task_cue: inference.cue,
+            method,
+            llm: choice.map(|(c, _)| c.report),
         })
     }
 
@@ -288,8 +363,21 @@ impl Grounder {
         }
     }
 
-    fn target(&self, vote: &OrganVote, confidence: f64, task: TaskType) -> TargetSpec {
-        let mut locations: Vec<RankedLocation> = vote
+    /// The target of `vote`; with the LLM's `choice` of this organ, its location comes first.
+    fn target(
+        &self,
+        vote: &OrganVote,
+        confidence: f64,
+        task: TaskType,
+        choice: Option<&LlmChoice>,
+    ) -> TargetSpec {
+        // The model's location ranks first: its score is at least the best retrieved one's.
+        let best = vote.locations.first().map_or(0.0, |(_, s)| *s);
+        let chosen = choice.map(|c| RankedLocation {
+            location: c.answer.location.clone(),
+            score: c.location_probability.max(best).clamp(0.0, 1.0),
+        });
+        let retrieved = vote
             .locations
             .iter()
             .filter(|(l, _)| vote.organ.has_location(l))
@@ -299,6 +387,11 @@ impl Grounder {
                 location: l.clone(),
                 score: s.clamp(0.0, 1.0),
             })
+            .filter(|r| chosen.as_ref().is_none_or(|c| c.location != r.location));
+        let mut locations: Vec<RankedLocation> = chosen
+            .clone()
+            .into_iter()
+            .chain(retrieved)
             .take(MAX_RANKED)
             .collect();
         if locations.is_empty() {
@@ -317,7 +410,7 @@ impl Grounder {
 }
 
 /// Rejects texts that are empty, too long, or not plain text.
-fn check_text(text: &str) -> Result<(), GroundError> {
+pub fn check_text(text: &str) -> Result<(), GroundError> {
     if text.len() > MAX_COMPLAINT_BYTES {
         return Err(GroundError::TooLong {
             bytes: text.len(),

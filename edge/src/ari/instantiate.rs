@@ -9,23 +9,25 @@
 //! way. Preparation (parsing, validation, matrix conversion) happens once in [`Prior`]; a
 //! call allocates only its output.
 
-use nalgebra::{Matrix3, Point3, Rotation3};
+use nalgebra::{Matrix3, Point3, Rotation3, Vector3};
 use same_schemas::vocab::{LocationKey, OrganKey};
-use same_schemas::{Frame, Landmark, Mesh, OrganState, Rig, Transform};
+use same_schemas::{BoneState, Frame, Landmark, Mesh, OrganState, Rig, Transform, is_bone_key};
 
 use super::error::AriError;
 use super::features::JointSubset;
-use super::prior::{PriorAsset, sha256_hex};
+use super::prior::{PriorAsset, StructureFit, sha256_hex};
 use super::regress::LinearModel;
 use super::skeleton::Skeleton;
+use crate::ati::baseline::KeypointModel;
 use crate::body::Acs;
 
-/// The committed prior asset and its manifest.
-pub const PRIOR_V1: &[u8] = include_bytes!("../../assets/ari_prior_v1.json");
-pub const PRIOR_V1_MANIFEST: &str = include_str!("../../assets/ari_prior_v1.manifest.json");
+/// The committed prior asset (format version 2: organs and the skeleton prior) and its
+/// manifest.
+pub const PRIOR_V2: &[u8] = include_bytes!("../../assets/ari_prior_v2.json");
+pub const PRIOR_V2_MANIFEST: &str = include_str!("../../assets/ari_prior_v2.manifest.json");
 
-struct OrganModel {
-    organ: OrganKey,
+/// The prepared regression and template of one structure (an organ or a bone group).
+struct StructureModel {
     joints: JointSubset,
     position: LinearModel,
     scale: LinearModel,
@@ -35,10 +37,122 @@ struct OrganModel {
     sigma_dc: [[f64; 3]; 3],
     sigma2_pos: [f64; 3],
     sigma2_scale: [f64; 3],
-    landmarks: Vec<(LocationKey, Point3<f64>)>,
     vertices: Vec<Point3<f64>>,
     triangles: Vec<[u32; 3]>,
     real_subjects: u32,
+}
+
+/// The per-subject prediction of a structure: `Δĉ`, `ŝ` and the ACS.
+struct Placement<'a> {
+    model: &'a StructureModel,
+    delta_c: Vector3<f64>,
+    log_scale: Vector3<f64>,
+    scale: Vector3<f64>,
+    acs: &'a Acs,
+}
+
+impl Placement<'_> {
+    /// `v_world = o + A (R̄ ((v − c̄) ⊙ ŝ) + c̄ + Δĉ)`.
+    fn world(&self, v: &Point3<f64>) -> Point3<f64> {
+        let m = self.model;
+        let local =
+            m.centroid + m.rotation * (v - m.centroid).component_mul(&self.scale) + self.delta_c;
+        self.acs.to_parent(&local)
+    }
+
+    fn centroid(&self) -> Point3<f64> {
+        self.acs.to_parent(&(self.model.centroid + self.delta_c))
+    }
+
+    fn mesh(&self) -> Mesh {
+        Mesh {
+            frame: Frame::World,
+            vertices: self
+                .model
+                .vertices
+                .iter()
+                .map(|v| {
+                    let p = self.world(v);
+                    [p.x as f32, p.y as f32, p.z as f32]
+                })
+                .collect(),
+            triangles: self.model.triangles.clone(),
+            normals: None,
+        }
+    }
+}
+
+impl StructureModel {
+    fn from_fit(name: &str, fit: &StructureFit) -> Result<Self, AriError> {
+        let n = fit.template_vertices.len();
+        if n == 0
+            || fit
+                .template_triangles
+                .iter()
+                .flatten()
+                .any(|&i| i as usize >= n)
+        {
+            return Err(AriError::Asset(format!("{name}: invalid template")));
+        }
+        if fit.real_subjects == 0 {
+            return Err(AriError::Asset(format!("{name}: no real subject")));
+        }
+        let finite = fit
+            .position
+            .weights
+            .iter()
+            .chain(&fit.scale.weights)
+            .flatten()
+            .chain(&fit.position.bias)
+            .chain(&fit.scale.bias)
+            .chain(fit.template_vertices.iter().flatten())
+            .all(|x| x.is_finite());
+        if !finite {
+            return Err(AriError::Asset(format!("{name}: non-finite coefficients")));
+        }
+        Ok(StructureModel {
+            joints: fit.joints,
+            position: (&fit.position).into(),
+            scale: (&fit.scale).into(),
+            centroid: Point3::from(fit.template_centroid),
+            rotation: check_rotation(name, &fit.mean_rotation)?,
+            rotation_rows: fit.mean_rotation,
+            sigma_dc: fit.sigma_dc,
+            sigma2_pos: fit.sigma2_pos,
+            sigma2_scale: fit.sigma2_scale,
+            vertices: fit
+                .template_vertices
+                .iter()
+                .map(|p| Point3::from(*p))
+                .collect(),
+            triangles: fit.template_triangles.clone(),
+            real_subjects: fit.real_subjects,
+        })
+    }
+
+    /// `x = φ(J_local)`, `Δĉ = f_pos(x)`, `ℓ̂ = f_scale(x)`, `ŝ = exp ℓ̂`.
+    fn place<'a>(&'a self, skeleton: &'a Skeleton) -> Placement<'a> {
+        let x = self.joints.features(skeleton);
+        let log_scale = self.scale.predict(&x);
+        Placement {
+            model: self,
+            delta_c: self.position.predict(&x),
+            log_scale,
+            scale: log_scale.map(f64::exp),
+            acs: skeleton.acs(),
+        }
+    }
+}
+
+struct OrganModel {
+    organ: OrganKey,
+    model: StructureModel,
+    landmarks: Vec<(LocationKey, Point3<f64>)>,
+}
+
+struct BoneModel {
+    bone: String,
+    model: StructureModel,
 }
 
 impl std::fmt::Debug for OrganModel {
@@ -49,10 +163,20 @@ impl std::fmt::Debug for OrganModel {
     }
 }
 
+impl std::fmt::Debug for BoneModel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("BoneModel")
+            .field("bone", &self.bone)
+            .finish_non_exhaustive()
+    }
+}
+
 /// A loaded, validated prior, ready for repeated instantiation.
 #[derive(Debug)]
 pub struct Prior {
     organs: Vec<OrganModel>,
+    bones: Vec<BoneModel>,
+    keypoint_baseline: Vec<KeypointModel>,
     sha256: String,
 }
 
@@ -61,6 +185,15 @@ pub struct Prior {
 pub struct Options {
     /// Also produce `V_pred,world` for each organ.
     pub meshes: bool,
+}
+
+/// Everything instantiated for one rig: the ACS, the organs and the bones, all in `world`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Instance {
+    /// `body` in `world`.
+    pub acs: Transform,
+    pub organs: Vec<OrganState>,
+    pub bones: Vec<BoneState>,
 }
 
 fn check_rotation(organ: &str, r: &[[f64; 3]; 3]) -> Result<Rotation3<f64>, AriError> {
@@ -75,9 +208,9 @@ fn check_rotation(organ: &str, r: &[[f64; 3]; 3]) -> Result<Rotation3<f64>, AriE
 }
 
 impl Prior {
-    /// The committed prior ([`PRIOR_V1`]).
-    pub fn v1() -> Result<Self, AriError> {
-        Self::from_bytes(PRIOR_V1)
+    /// The committed prior ([`PRIOR_V2`]).
+    pub fn v2() -> Result<Self, AriError> {
+        Self::from_bytes(PRIOR_V2)
     }
 
     /// Parses and validates an asset.
@@ -93,57 +226,35 @@ impl Prior {
             if organs.iter().any(|m| m.organ == o.organ) {
                 return Err(AriError::Asset(format!("{name} appears twice")));
             }
-            let n = o.template_vertices.len();
-            if n == 0
-                || o.template_triangles
-                    .iter()
-                    .flatten()
-                    .any(|&i| i as usize >= n)
-            {
-                return Err(AriError::Asset(format!("{name}: invalid template")));
-            }
-            if o.real_subjects == 0 {
-                return Err(AriError::Asset(format!("{name}: no real subject")));
-            }
-            let finite = o
-                .position
-                .weights
-                .iter()
-                .chain(&o.scale.weights)
-                .flatten()
-                .chain(&o.position.bias)
-                .chain(&o.scale.bias)
-                .chain(o.template_vertices.iter().flatten())
-                .all(|x| x.is_finite());
-            if !finite {
-                return Err(AriError::Asset(format!("{name}: non-finite coefficients")));
-            }
             organs.push(OrganModel {
                 organ: o.organ,
-                joints: o.joints,
-                position: (&o.position).into(),
-                scale: (&o.scale).into(),
-                centroid: Point3::from(o.template_centroid),
-                rotation: check_rotation(name, &o.mean_rotation)?,
-                rotation_rows: o.mean_rotation,
-                sigma_dc: o.sigma_dc,
-                sigma2_pos: o.sigma2_pos,
-                sigma2_scale: o.sigma2_scale,
+                model: StructureModel::from_fit(name, &o.fit)?,
                 landmarks: o
                     .landmarks
                     .iter()
                     .map(|l| (l.location.clone(), Point3::from(l.point)))
                     .collect(),
-                vertices: o
-                    .template_vertices
-                    .iter()
-                    .map(|p| Point3::from(*p))
-                    .collect(),
-                triangles: o.template_triangles.clone(),
-                real_subjects: o.real_subjects,
             });
         }
-        Ok(Prior { organs, sha256 })
+        let mut bones: Vec<BoneModel> = Vec::with_capacity(asset.bones.len());
+        for b in &asset.bones {
+            if !is_bone_key(&b.bone) || bones.iter().any(|m| m.bone == b.bone) {
+                return Err(AriError::Asset(format!(
+                    "`{}` is not a bone key or appears twice",
+                    b.bone
+                )));
+            }
+            bones.push(BoneModel {
+                bone: b.bone.clone(),
+                model: StructureModel::from_fit(&b.bone, &b.fit)?,
+            });
+        }
+        Ok(Prior {
+            organs,
+            bones,
+            keypoint_baseline: asset.keypoint_baseline.clone(),
+            sha256,
+        })
     }
 
     /// Hex sha256 of the asset bytes (for the envelope's asset list).
@@ -181,13 +292,29 @@ impl Prior {
             .collect()
     }
 
-    /// Every organ for a body-model rest rig in `world`; returns the ACS (`body` in `world`)
-    /// with the organs.
-    pub fn instantiate_rig(
-        &self,
-        rig: &Rig,
-        options: Options,
-    ) -> Result<(Transform, Vec<OrganState>), AriError> {
+    /// ATI's keypoint baseline of `organ`, when the asset calibrated one.
+    pub fn keypoint_baseline(&self, organ: OrganKey) -> Option<&KeypointModel> {
+        self.keypoint_baseline.iter().find(|m| m.organ == organ)
+    }
+
+    /// The bone groups of the skeleton prior, in asset order.
+    pub fn bones(&self) -> impl Iterator<Item = &str> + '_ {
+        self.bones.iter().map(|m| m.bone.as_str())
+    }
+
+    /// Every bone group of the skeleton prior for the skeleton, meshes in `world`.
+    pub fn instantiate_bones(&self, skeleton: &Skeleton) -> Vec<BoneState> {
+        self.bones
+            .iter()
+            .map(|b| BoneState {
+                bone: b.bone.clone(),
+                mesh: b.model.place(skeleton).mesh(),
+            })
+            .collect()
+    }
+
+    /// Every organ and bone group for a body-model rig in `world`, with the ACS.
+    pub fn instantiate_rig(&self, rig: &Rig, options: Options) -> Result<Instance, AriError> {
         if rig.frame != Frame::World {
             return Err(AriError::DegenerateRig(format!(
                 "the rig is in `{:?}`, not `world`",
@@ -195,26 +322,18 @@ impl Prior {
             )));
         }
         let skeleton = Skeleton::from_rig(rig)?;
-        Ok((
-            skeleton.acs().to_transform(),
-            self.instantiate(&skeleton, options),
-        ))
+        Ok(Instance {
+            acs: skeleton.acs().to_transform(),
+            organs: self.instantiate(&skeleton, options),
+            bones: self.instantiate_bones(&skeleton),
+        })
     }
 }
 
 impl OrganModel {
     fn instantiate(&self, skeleton: &Skeleton, options: Options) -> OrganState {
-        let x = self.joints.features(skeleton);
-        let delta_c = self.position.predict(&x);
-        let log_scale = self.scale.predict(&x);
-        let s = log_scale.map(f64::exp);
-        let acs: &Acs = skeleton.acs();
-        let world = |v: &Point3<f64>| -> Point3<f64> {
-            let local =
-                self.centroid + self.rotation * (v - self.centroid).component_mul(&s) + delta_c;
-            acs.to_parent(&local)
-        };
-        let centroid = acs.to_parent(&(self.centroid + delta_c));
+        let placed = self.model.place(skeleton);
+        let centroid = placed.centroid();
         let mut landmarks = Vec::with_capacity(self.landmarks.len() + 1);
         landmarks.push(Landmark {
             location: LocationKey::WHOLE,
@@ -222,33 +341,21 @@ impl OrganModel {
         });
         landmarks.extend(self.landmarks.iter().map(|(l, p)| Landmark {
             location: l.clone(),
-            position: world(p).into(),
+            position: placed.world(p).into(),
         }));
-        let mesh = options.meshes.then(|| Mesh {
-            frame: Frame::World,
-            vertices: self
-                .vertices
-                .iter()
-                .map(|v| {
-                    let p = world(v);
-                    [p.x as f32, p.y as f32, p.z as f32]
-                })
-                .collect(),
-            triangles: self.triangles.clone(),
-            normals: None,
-        });
+        let m = &self.model;
         OrganState {
             organ: self.organ,
-            mesh,
+            mesh: options.meshes.then(|| placed.mesh()),
             centroid: centroid.into(),
-            log_scale: <[f64; 3]>::from(log_scale),
-            rotation: self.rotation_rows,
-            sigma_dc: self.sigma_dc,
-            sigma2_pos: self.sigma2_pos,
-            sigma2_scale: self.sigma2_scale,
+            log_scale: <[f64; 3]>::from(placed.log_scale),
+            rotation: m.rotation_rows,
+            sigma_dc: m.sigma_dc,
+            sigma2_pos: m.sigma2_pos,
+            sigma2_scale: m.sigma2_scale,
             landmarks,
-            prior_real_subjects: self.real_subjects,
-            single_subject_prior: self.real_subjects == 1,
+            prior_real_subjects: m.real_subjects,
+            single_subject_prior: m.real_subjects == 1,
         }
     }
 }

@@ -8,13 +8,16 @@
 //! keypoints; [`cohort::virtual_population`] adds labelled virtual subjects; [`prior::train`]
 //! decomposes every organ ([`canonical`], [`decompose`]), featurises the skeleton
 //! ([`features`]), fits the regressors ([`regress`]) and writes a [`prior::PriorAsset`].
+//! The skeleton prior is learned the same way from the cohort's bone labels, on parametric
+//! templates ([`bones`]).
 //! Online: [`instantiate::Prior`] turns a rest-rig [`skeleton::Skeleton`] into
-//! [`same_schemas::OrganState`]s in `world`.
+//! [`same_schemas::OrganState`]s and [`same_schemas::BoneState`]s in `world`.
 //!
 //! Frames: the cohort frame is metres with body axes (+x the subject's left, +y superior,
 //! +z anterior) and the scanner's origin; `body` is the subject's ACS built from hips and
 //! shoulders exactly as [`crate::body::Acs`]; the prior's statistics live in ACS axes.
 
+pub mod bones;
 pub mod canonical;
 pub mod cohort;
 pub mod decompose;
@@ -28,5 +31,5 @@ pub mod skeleton;
 pub mod template;
 
 pub use error::AriError;
-pub use instantiate::{Options, Prior};
+pub use instantiate::{Instance, Options, Prior};
 pub use skeleton::{Joint, PartialSkeleton, Skeleton};

@@ -12,23 +12,31 @@
 //! * `σ²_pos = Var_axis(Δc − Δĉ)`, `σ²_scale = Var_axis(ℓ − ℓ̂)` (sample variances, `n − 1`);
 //! * `Σ_Δc = Cov(Δc)` (`n − 1`; zero for one sample);
 //! * `R̄_k`: the chordal L2 mean of the `R_ik`, `Σ R_i / n` projected onto SO(3) by SVD.
+//!
+//! The skeleton prior ([`BonePrior`], format version 2) is learned the same way for each bone
+//! group of [`BONE_GROUPS`](super::bones::BONE_GROUPS) from the cohort's bone labels, on a
+//! parametric template fitted to the reference subject ([`ShellParams`]), with every
+//! decomposition taken relative to the reference's own. The asset also carries ATI's keypoint
+//! baseline ([`KeypointModel`]), calibrated on the same subjects.
 
 use nalgebra::{Matrix3, Point3, Rotation3, Vector3};
 use same_schemas::vocab::{LocationKey, OrganKey};
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
-use super::cohort::Subject;
-use super::decompose::{Decomposition, TemplateStats, decompose};
+use super::bones::{BoneGroup, ShellParams};
+use super::cohort::{Subject, Surface};
+use super::decompose::{Decomposition, TemplateStats, centroid, decompose};
 use super::error::AriError;
 use super::features::{FEATURE_DIM, Features, JOINTS_PER_ORGAN, JointSubset};
 use super::regress::{LinearModel, LinearModelRows, Method};
 use super::skeleton::{Joint, Skeleton};
 use super::template::{LANDMARKS, Template};
+use crate::ati::baseline::KeypointModel;
 
 /// The asset format name and version this code reads and writes.
 pub const FORMAT: &str = "same.ari_prior";
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 /// The IQR multiplier of the outlier filter.
 pub const IQR_MULTIPLIER: f64 = 1.5;
 /// The outlier filter runs only with at least this many samples.
@@ -49,6 +57,10 @@ pub struct TrainConfig {
     pub seed: Option<u64>,
     /// Recorded in the asset.
     pub sources: Vec<String>,
+    /// The bone groups of the skeleton prior, in output order.
+    pub bones: Vec<BoneGroup>,
+    /// The organs to calibrate ATI's keypoint baseline for.
+    pub baseline_organs: Vec<OrganKey>,
 }
 
 /// The feature definition, saved for train-test consistency.
@@ -91,10 +103,10 @@ pub struct TemplateLandmark {
     pub point: [f64; 3],
 }
 
-/// Everything the prior stores for one organ.
+/// What the prior stores for one structure (an organ or a bone group): its template, joint
+/// subset, regressors and uncertainties.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct OrganPrior {
-    pub organ: OrganKey,
+pub struct StructureFit {
     pub joints: JointSubset,
     /// `V_temp^local`, reference ACS, metres.
     pub template_vertices: Vec<[f64; 3]>,
@@ -112,13 +124,34 @@ pub struct OrganPrior {
     pub sigma_dc: [[f64; 3]; 3],
     /// `R̄_k`, row-major (column convention `R v`: template axes to the subject's ACS).
     pub mean_rotation: [[f64; 3]; 3],
-    pub landmarks: Vec<TemplateLandmark>,
     /// Real subjects behind the samples that were kept.
     pub real_subjects: u32,
     /// Virtual subjects behind the samples that were kept.
     pub virtual_subjects: u32,
     /// Samples the IQR filter removed.
     pub rejected: u32,
+}
+
+/// Everything the prior stores for one organ.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct OrganPrior {
+    pub organ: OrganKey,
+    #[serde(flatten)]
+    pub fit: StructureFit,
+    pub landmarks: Vec<TemplateLandmark>,
+}
+
+/// Everything the prior stores for one bone group (the skeleton prior): the parametric
+/// template's parameters ([`ShellParams`], fitted statistics of the reference subject) beside
+/// the fit. Its decompositions are relative to the reference subject's own, so the prior
+/// reproduces the fitted template on the reference.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BonePrior {
+    /// A bone key (`same_schemas::is_bone_key`).
+    pub bone: String,
+    pub shell: ShellParams,
+    #[serde(flatten)]
+    pub fit: StructureFit,
 }
 
 /// The prior asset: versioned, self-describing, everything inference needs.
@@ -135,6 +168,10 @@ pub struct PriorAsset {
     pub seed: Option<u64>,
     pub reference: ReferenceAcs,
     pub organs: Vec<OrganPrior>,
+    /// The skeleton prior (format version 2 on).
+    pub bones: Vec<BonePrior>,
+    /// The keypoint baseline of ATI, calibrated on the same cohort (format version 2 on).
+    pub keypoint_baseline: Vec<KeypointModel>,
 }
 
 impl PriorAsset {
@@ -232,45 +269,52 @@ struct Sample<'s> {
     d: Decomposition,
 }
 
-fn train_organ(
-    organ: OrganKey,
-    reference: &Subject,
-    reference_skeleton: &Skeleton,
-    subjects: &[(&Subject, Skeleton)],
-    method: Method,
-) -> Result<OrganPrior, AriError> {
-    let fail = |message: String| AriError::Training {
-        organ: organ.as_str().to_owned(),
-        message,
-    };
-    let in_context = |e: AriError| match e {
-        AriError::Training { message, .. } => fail(message),
+/// The training error of structure `name`, keeping its message.
+fn in_context(name: &str) -> impl Fn(AriError) -> AriError + '_ {
+    move |e| match e {
+        AriError::Training { message, .. } => AriError::Training {
+            organ: name.to_owned(),
+            message,
+        },
         other => other,
-    };
-    let reference_surface = reference
-        .organs
-        .get(&organ)
-        .ok_or_else(|| fail(format!("the reference `{}` lacks it", reference.id)))?;
-    let acs = reference_skeleton.acs();
-    let local: Vec<Point3<f64>> = reference_surface
+    }
+}
+
+fn local_vertices(surface: &Surface, skeleton: &Skeleton) -> Vec<Point3<f64>> {
+    surface
         .vertices()
         .iter()
-        .map(|p| acs.to_local(p))
-        .collect();
-    let template = Template::ellipsoid_of(&local);
+        .map(|p| skeleton.acs().to_local(p))
+        .collect()
+}
+
+/// Decomposes, filters and regresses one structure. `surface` picks the structure's surface
+/// of a subject; `relative_to` (bones) is the reference's own decomposition, which every
+/// sample is expressed relative to (`Δc − Δc_ref`, `ℓ − ℓ_ref`, `R R_refᵀ`).
+fn fit_structure(
+    name: &str,
+    template: &Template,
+    reference_skeleton: &Skeleton,
+    subjects: &[(&Subject, Skeleton)],
+    surface: impl Fn(&Subject) -> Option<&Surface>,
+    relative_to: Option<&Decomposition>,
+    method: Method,
+) -> Result<StructureFit, AriError> {
+    let context = in_context(name);
     let stats = TemplateStats::of(&template.vertices);
     let joints = JointSubset::nearest(reference_skeleton, &stats.centroid);
     let mut samples = Vec::new();
     for (subject, skeleton) in subjects {
-        let Some(surface) = subject.organs.get(&organ) else {
+        let Some(surface) = surface(subject) else {
             continue;
         };
-        let instance: Vec<Point3<f64>> = surface
-            .vertices()
-            .iter()
-            .map(|p| skeleton.acs().to_local(p))
-            .collect();
-        let d = decompose(&template.vertices, &stats, &instance).map_err(in_context)?;
+        let instance = local_vertices(surface, skeleton);
+        let mut d = decompose(&template.vertices, &stats, &instance).map_err(&context)?;
+        if let Some(r) = relative_to {
+            d.delta_c -= r.delta_c;
+            d.log_scale -= r.log_scale;
+            d.rotation *= r.rotation.inverse();
+        }
         samples.push(Sample {
             subject,
             x: joints.features(skeleton),
@@ -278,7 +322,10 @@ fn train_organ(
         });
     }
     if samples.is_empty() {
-        return Err(fail("no subject has it".into()));
+        return Err(context(AriError::Training {
+            organ: String::new(),
+            message: "no subject has it".into(),
+        }));
     }
     let total = samples.len();
     if samples.len() >= IQR_MIN_SAMPLES {
@@ -299,8 +346,8 @@ fn train_organ(
     let x: Vec<Features> = samples.iter().map(|s| s.x).collect();
     let dc: Vec<Vector3<f64>> = samples.iter().map(|s| s.d.delta_c).collect();
     let ls: Vec<Vector3<f64>> = samples.iter().map(|s| s.d.log_scale).collect();
-    let position = LinearModel::fit(&x, &dc, method).map_err(in_context)?;
-    let scale = LinearModel::fit(&x, &ls, method).map_err(in_context)?;
+    let position = LinearModel::fit(&x, &dc, method).map_err(&context)?;
+    let scale = LinearModel::fit(&x, &ls, method).map_err(&context)?;
     let residual = |m: &LinearModel, y: &[Vector3<f64>]| -> Vec<Vector3<f64>> {
         x.iter().zip(y).map(|(xi, yi)| yi - m.predict(xi)).collect()
     };
@@ -310,6 +357,48 @@ fn train_organ(
     real.sort_unstable();
     real.dedup();
     let virtual_subjects = samples.iter().filter(|s| s.subject.is_synthetic()).count();
+    Ok(StructureFit {
+        joints,
+        template_vertices: template.vertices.iter().map(|p| [p.x, p.y, p.z]).collect(),
+        template_triangles: template.triangles.clone(),
+        template_centroid: stats.centroid.into(),
+        template_std: stats.std.into(),
+        position: (&position).into(),
+        scale: (&scale).into(),
+        sigma2_pos: sample_variance(&residual(&position, &dc)).into(),
+        sigma2_scale: sample_variance(&residual(&scale, &ls)).into(),
+        sigma_dc: rows(&covariance(&dc)),
+        mean_rotation: rows(mean_rotation.matrix()),
+        real_subjects: real.len() as u32,
+        virtual_subjects: virtual_subjects as u32,
+        rejected: (total - samples.len()) as u32,
+    })
+}
+
+fn train_organ(
+    organ: OrganKey,
+    reference: &Subject,
+    reference_skeleton: &Skeleton,
+    subjects: &[(&Subject, Skeleton)],
+    method: Method,
+) -> Result<OrganPrior, AriError> {
+    let reference_surface = reference
+        .organs
+        .get(&organ)
+        .ok_or_else(|| AriError::Training {
+            organ: organ.as_str().to_owned(),
+            message: format!("the reference `{}` lacks it", reference.id),
+        })?;
+    let template = Template::ellipsoid_of(&local_vertices(reference_surface, reference_skeleton));
+    let fit = fit_structure(
+        organ.as_str(),
+        &template,
+        reference_skeleton,
+        subjects,
+        |s| s.organs.get(&organ),
+        None,
+        method,
+    )?;
     let landmarks = LANDMARKS
         .iter()
         .filter(|r| r.organ == organ.as_str())
@@ -322,26 +411,63 @@ fn train_organ(
         .collect();
     Ok(OrganPrior {
         organ,
-        joints,
-        template_vertices: template.vertices.iter().map(|p| [p.x, p.y, p.z]).collect(),
-        template_triangles: template.triangles,
-        template_centroid: stats.centroid.into(),
-        template_std: stats.std.into(),
-        position: (&position).into(),
-        scale: (&scale).into(),
-        sigma2_pos: sample_variance(&residual(&position, &dc)).into(),
-        sigma2_scale: sample_variance(&residual(&scale, &ls)).into(),
-        sigma_dc: rows(&covariance(&dc)),
-        mean_rotation: rows(mean_rotation.matrix()),
+        fit,
         landmarks,
-        real_subjects: real.len() as u32,
-        virtual_subjects: virtual_subjects as u32,
-        rejected: (total - samples.len()) as u32,
+    })
+}
+
+/// One bone group: the parametric template fitted on the reference subject
+/// ([`ShellParams::fit`]), then the same decomposition and regression as an organ, relative
+/// to the reference.
+fn train_bone(
+    group: &BoneGroup,
+    reference: &Subject,
+    reference_skeleton: &Skeleton,
+    subjects: &[(&Subject, Skeleton)],
+    method: Method,
+) -> Result<BonePrior, AriError> {
+    let context = in_context(group.bone);
+    let reference_surface = reference
+        .bones
+        .get(group.bone)
+        .ok_or_else(|| AriError::Training {
+            organ: group.bone.to_owned(),
+            message: format!("the reference `{}` lacks it", reference.id),
+        })?;
+    let local = local_vertices(reference_surface, reference_skeleton);
+    let shell = ShellParams::fit(group, &local)?;
+    let (vertices, triangles) = shell.mesh();
+    if triangles.is_empty() {
+        return Err(context(AriError::Training {
+            organ: String::new(),
+            message: "the fitted template has no surface".into(),
+        }));
+    }
+    let template = Template {
+        vertices,
+        triangles,
+    };
+    let stats = TemplateStats::of(&template.vertices);
+    let reference_d = decompose(&template.vertices, &stats, &local).map_err(&context)?;
+    let fit = fit_structure(
+        group.bone,
+        &template,
+        reference_skeleton,
+        subjects,
+        |s| s.bones.get(group.bone),
+        Some(&reference_d),
+        method,
+    )?;
+    Ok(BonePrior {
+        bone: group.bone.to_owned(),
+        shell,
+        fit,
     })
 }
 
 /// Trains the prior on `subjects` (real and virtual; those without a complete skeleton are
-/// skipped). Organs that no usable subject has fail with [`AriError::Training`].
+/// skipped). Organs and bone groups that no usable subject has fail with
+/// [`AriError::Training`].
 pub fn train(subjects: &[Subject], config: &TrainConfig) -> Result<PriorAsset, AriError> {
     let usable: Vec<(&Subject, Skeleton)> = subjects
         .iter()
@@ -362,6 +488,26 @@ pub fn train(subjects: &[Subject], config: &TrainConfig) -> Result<PriorAsset, A
         .iter()
         .map(|&k| train_organ(k, reference, reference_skeleton, &usable, config.method))
         .collect::<Result<Vec<_>, _>>()?;
+    let bones = config
+        .bones
+        .iter()
+        .map(|g| train_bone(g, reference, reference_skeleton, &usable, config.method))
+        .collect::<Result<Vec<_>, _>>()?;
+    let keypoint_baseline = config
+        .baseline_organs
+        .iter()
+        .map(|&organ| {
+            let samples: Vec<(Skeleton, Point3<f64>)> = usable
+                .iter()
+                .filter_map(|(s, k)| {
+                    s.organs
+                        .get(&organ)
+                        .map(|surface| (*k, centroid(surface.vertices())))
+                })
+                .collect();
+            KeypointModel::fit(organ, &samples)
+        })
+        .collect::<Result<Vec<_>, _>>()?;
     let acs = reference_skeleton.acs();
     Ok(PriorAsset {
         format: FORMAT.into(),
@@ -378,6 +524,8 @@ pub fn train(subjects: &[Subject], config: &TrainConfig) -> Result<PriorAsset, A
             rows: rows(&acs.axes.matrix().transpose()),
         },
         organs,
+        bones,
+        keypoint_baseline,
     })
 }
 

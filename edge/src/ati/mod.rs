@@ -11,6 +11,9 @@
 //! 5. [`pose`]: the probe pose of each kept candidate, marker set by [`views`];
 //! 6. [`search_region`]: the 95% ellipse of the target uncertainty on the skin.
 //!
+//! [`baseline`] is the paper's keypoint baseline (keypoint interpolation, probe along the
+//! surface normal) and [`eval`] the simulated evaluation behind `same eval ati`.
+//!
 //! Geometry runs on parry3d BVHs built once per observation ([`SkinIndex`],
 //! [`SkeletonIndex`]) and shared by every target. Frames: everything is in `world` (the
 //! skin's frame) unless named otherwise; metres and radians. The same inputs give
@@ -26,9 +29,11 @@
 //! # let _ = zeta; Ok(()) }
 //! ```
 
+pub mod baseline;
 pub mod candidates;
 pub mod config;
 pub mod error;
+pub mod eval;
 pub mod input;
 mod pipeline;
 pub mod pose;

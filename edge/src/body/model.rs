@@ -190,6 +190,24 @@ impl<'m> ShapedBody<'m> {
         &self.rest
     }
 
+    /// The same body with every rest skin vertex moved by `offsets` (metres, model frame)
+    /// and the rest rig unchanged: shape beyond the macro parameters (the synthetic
+    /// renderer's shape noise and extrapolated weight).
+    pub fn displaced(&self, offsets: &[Vector3<f64>]) -> Result<ShapedBody<'m>, BodyError> {
+        if offsets.len() != self.skin.len() {
+            return Err(BodyError::Pose(format!(
+                "{} skin offsets for {} vertices",
+                offsets.len(),
+                self.skin.len()
+            )));
+        }
+        Ok(ShapedBody {
+            model: self.model,
+            skin: self.skin.iter().zip(offsets).map(|(p, d)| p + d).collect(),
+            rest: self.rest.clone(),
+        })
+    }
+
     /// Stature: the vertical (y) extent of the skin, metres.
     pub fn stature(&self) -> f64 {
         let (lo, hi) = self

@@ -56,6 +56,42 @@ pub struct ErrorReport {
 }
 
 impl ErrorReport {
+    /// An error report about the input message `message_id`, for the reason `text`
+    /// (truncated to the schema's limit).
+    pub fn about(
+        envelope: Envelope,
+        cause: ErrorCause,
+        message_id: MessageId,
+        text: impl Into<String>,
+    ) -> Self {
+        let mut text = text.into();
+        truncate(&mut text, limits::MAX_TEXT_BYTES);
+        Self {
+            schema_version: crate::SCHEMA_VERSION,
+            envelope,
+            cause,
+            key: None,
+            message_id: Some(message_id),
+            field: None,
+            stage: None,
+            text,
+        }
+    }
+
+    /// Names the stage that failed.
+    #[must_use]
+    pub fn in_stage(mut self, stage: &str) -> Self {
+        self.stage = Some(stage.to_owned());
+        self
+    }
+
+    /// Names the field that failed, as a dotted path.
+    #[must_use]
+    pub fn at_field(mut self, field: &str) -> Self {
+        self.field = Some(field.to_owned());
+        self
+    }
+
     /// An error report for a payload that could not be decoded.
     pub fn from_decode(
         envelope: Envelope,

@@ -118,6 +118,17 @@ pub fn nifti_subject(
 ) -> Result<Subject, AriError> {
     let table = LabelTable::read(table_path, kind)?;
     let raw = nifti::read_labels(volume_path)?;
+    volume_subject(id, &raw, &table, config)
+}
+
+/// Imports a subject from a label volume (in the cohort frame, any voxel size) and its table:
+/// the recipe of [`nifti_subject`] after reading.
+pub fn volume_subject(
+    id: &str,
+    raw: &LabelVolume,
+    table: &LabelTable,
+    config: &ImportConfig,
+) -> Result<Subject, AriError> {
     let volume = raw.resample_isotropic(config.voxel_m);
     let organ_meshing = Meshing {
         sigma: config.sigma_organ_voxels,
@@ -169,7 +180,7 @@ pub fn nifti_subject(
         notes.push("skin: the label table does not label the whole body".into());
         None
     };
-    let skeleton = keypoints::from_labels(&volume, &table);
+    let skeleton = keypoints::from_labels(&volume, table);
     Ok(Subject {
         id: id.to_owned(),
         derived_from: None,

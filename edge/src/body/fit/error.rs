@@ -31,6 +31,9 @@ pub enum FitError {
     /// The skin has too few vertices for the requested sampling.
     #[error("skin: {vertices} vertices, the fit needs at least {needed}")]
     SkinTooSmall { vertices: usize, needed: usize },
+    /// The observation breaks the schema's rules or cannot be converted.
+    #[error("observation: {0}")]
+    Observation(String),
     /// The options are inconsistent.
     #[error("fit options: {0}")]
     Options(String),

@@ -11,6 +11,7 @@ use crate::mesh_io::vertex_normals;
 #[derive(Debug, Clone)]
 pub struct FittedBody<'m> {
     macros: MacroParameters,
+    inflation_m: f64,
     shaped: ShapedBody<'m>,
     pose: Pose,
     quality: FitQuality,
@@ -22,10 +23,11 @@ impl<'m> FittedBody<'m> {
     pub(super) fn new(
         model: &'m BodyModel,
         macros: MacroParameters,
+        inflation_m: f64,
         pose: Pose,
         quality: FitQuality,
     ) -> Result<Self, FitError> {
-        let shaped = model.shape(&macros)?;
+        let shaped = super::objective::inflate(model.shape(&macros)?, inflation_m)?;
         let head = |name: &str| {
             model
                 .joint_index(name)
@@ -40,6 +42,7 @@ impl<'m> FittedBody<'m> {
         )?;
         Ok(FittedBody {
             macros,
+            inflation_m,
             shaped,
             pose,
             quality,
@@ -50,6 +53,11 @@ impl<'m> FittedBody<'m> {
     /// The fitted macro parameters.
     pub fn macros(&self) -> MacroParameters {
         self.macros
+    }
+
+    /// The fitted soft-tissue offset along the rest normals, metres (0 without skin terms).
+    pub fn inflation_m(&self) -> f64 {
+        self.inflation_m
     }
 
     /// The fitted pose: placement model → `world` and local joint rotations.

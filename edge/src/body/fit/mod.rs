@@ -3,7 +3,7 @@
 //! The energy is the paper's skin-registration objective (Methods, "Canonical representation
 //! construction", and Supplementary Methods, "Skin registration"):
 //! `E = λ_surf (E_s2m + E_m2s) + λ_j3d Σ_m w_m ρ(‖J_m − p_m‖) + λ_θ E_pose + λ_β ‖β − ½‖²`,
-//! over the free macro parameters `β` (default gender, weight, height), the placement in
+//! over the free macro parameters `β` (default gender, muscle, weight, height), the placement in
 //! `world` and the local rotations of a few trunk and limb joints ([`FitOptions::joints`]).
 //! `ρ` is the Huber loss; `J_m` the model point of keypoint `m` ([`landmarks`]); `w_m` its
 //! confidence. The surface terms and the parameter vector are documented in `objective` and
@@ -24,6 +24,7 @@ mod fitted;
 pub mod landmarks;
 mod lm;
 mod objective;
+pub mod observation;
 mod params;
 
 use nalgebra::{Matrix3, Point3, Rotation3, UnitQuaternion, Vector3};
@@ -32,6 +33,7 @@ use same_schemas::{FitQuality, Keypoint3d, MacroParameters};
 pub use error::FitError;
 pub use fitted::FittedBody;
 pub use landmarks::{Landmarks, ModelPoint, default_macros};
+pub use observation::{ObservedInputs, fit_observation};
 pub use params::Macro;
 
 use crate::body::BodyModel;
@@ -94,12 +96,22 @@ pub struct FitOptions {
     /// Correspondence rounds and LM iterations per round of the surface stage.
     pub surface_rounds: u32,
     pub surface_iterations: u32,
+    /// The camera centre in `world`, for an observation seen by one camera (the origin for
+    /// an observation in `camera`). With it, keypoints whose depth is `measured` are read
+    /// as points of the visible skin, where the ray from the camera through the model point
+    /// first meets the model's skin, and only model vertices facing the camera enter
+    /// `E_m2s` (see `objective`). `None`: keypoints are the model points themselves and the
+    /// skin is a whole body.
+    pub camera_centre: Option<Point3<f64>>,
+    /// Free the soft-tissue offset `δ` (see `params`) in the surface stage: bodies heavier
+    /// or leaner than the macros reach. Its prior is `λ_β (δ / 20 mm)²`.
+    pub inflation: bool,
 }
 
 impl Default for FitOptions {
     fn default() -> Self {
         FitOptions {
-            free_macros: vec![Macro::Gender, Macro::Weight, Macro::Height],
+            free_macros: vec![Macro::Gender, Macro::Muscle, Macro::Weight, Macro::Height],
             initial_macros: default_macros(),
             joints: DEFAULT_JOINTS.iter().map(|s| (*s).to_owned()).collect(),
             initial_rotation: UnitQuaternion::identity(),
@@ -118,6 +130,8 @@ impl Default for FitOptions {
             keypoint_iterations: 15,
             surface_rounds: 6,
             surface_iterations: 5,
+            camera_centre: None,
+            inflation: true,
         }
     }
 }
@@ -207,6 +221,7 @@ pub fn fit<'m>(
         joint_count: model.joint_count(),
         fixed: options.initial_macros,
         base_rotation,
+        inflation: options.inflation && skin.is_some(),
     };
     let mut x = layout.initial(&options.initial_macros, &translation);
     let steps = layout.steps();
@@ -252,7 +267,13 @@ pub fn fit<'m>(
         converged,
     };
     let layout = stage.layout();
-    FittedBody::new(model, layout.macros(&x), layout.pose(&x), quality)
+    FittedBody::new(
+        model,
+        layout.macros(&x),
+        layout.inflation(&x),
+        layout.pose(&x),
+        quality,
+    )
 }
 
 fn check_options(o: &FitOptions) -> Result<(), FitError> {
@@ -328,6 +349,7 @@ fn keypoint_terms(
                 point,
                 observed: Point3::from(k.position),
                 weight: options.keypoint_weight * k.confidence,
+                surface: k.depth == same_schemas::DepthStatus::Measured,
             });
         }
     }

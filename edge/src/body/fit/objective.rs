@@ -23,7 +23,7 @@ use super::params::Layout;
 use super::{FitError, FitOptions};
 use crate::body::{BodyModel, ShapedBody};
 use crate::convert;
-use crate::mesh_io::TriMesh;
+use crate::mesh_io::{TriMesh, vertex_normals};
 
 /// An observed keypoint with its model point and weight `λ_j3d · confidence`.
 #[derive(Debug, Clone)]
@@ -31,6 +31,9 @@ pub(super) struct KeypointTerm {
     pub point: ModelPoint,
     pub observed: Point3<f64>,
     pub weight: f64,
+    /// The observation is a point of the visible skin seen from
+    /// [`FitOptions::camera_centre`] (measured depth), not the model point itself.
+    pub surface: bool,
 }
 
 /// The observed skin and its query structure.
@@ -76,6 +79,10 @@ pub(super) struct Objective<'m, 's> {
     keypoints: Vec<KeypointTerm>,
     /// IRLS weight of each keypoint.
     keypoint_robust: Vec<f64>,
+    /// Per keypoint, the model point minus its predicted observation: zero, or for a
+    /// surface keypoint the stretch of the camera ray from the model's skin to the model
+    /// point. Fixed within one LM solve.
+    keypoint_offset: Vec<Vector3<f64>>,
     skin: Option<ObservedSkin<'s>>,
     /// Model vertices sampled for `E_m2s`.
     model_samples: Vec<u32>,
@@ -83,8 +90,8 @@ pub(super) struct Objective<'m, 's> {
     vertices: Vec<u32>,
     m2s: Vec<M2s>,
     s2m: Vec<S2m>,
-    /// The shape of the last macros evaluated.
-    cache: Option<(same_schemas::MacroParameters, ShapedBody<'m>)>,
+    /// The shape of the last macros and soft-tissue offset evaluated.
+    cache: Option<(same_schemas::MacroParameters, f64, ShapedBody<'m>)>,
     skinned: Vec<Point3<f64>>,
 }
 
@@ -120,6 +127,7 @@ impl<'m, 's> Objective<'m, 's> {
             layout,
             options,
             keypoint_robust: vec![1.0; keypoints.len()],
+            keypoint_offset: vec![Vector3::zeros(); keypoints.len()],
             keypoints,
             skin,
             model_samples,
@@ -161,16 +169,26 @@ impl<'m, 's> Objective<'m, 's> {
         }
     }
 
-    /// The shape of `macros`, computed once per distinct value in a row.
+    /// The shape of `macros` with the soft-tissue offset `inflation` (metres), computed
+    /// once per distinct value in a row.
     fn shaped(
         &mut self,
         macros: &same_schemas::MacroParameters,
+        inflation: f64,
     ) -> Result<&ShapedBody<'m>, FitError> {
-        if self.cache.as_ref().is_none_or(|(m, _)| m != macros) {
-            self.cache = Some((*macros, self.model.shape(macros)?));
+        if self
+            .cache
+            .as_ref()
+            .is_none_or(|(m, d, _)| m != macros || *d != inflation)
+        {
+            self.cache = Some((
+                *macros,
+                inflation,
+                inflate(self.model.shape(macros)?, inflation)?,
+            ));
         }
         match &self.cache {
-            Some((_, s)) => Ok(s),
+            Some((_, _, s)) => Ok(s),
             None => Err(FitError::Diverged),
         }
     }
@@ -183,7 +201,8 @@ impl<'m, 's> Objective<'m, 's> {
     ) -> Result<(Option<f64>, Option<f64>), FitError> {
         let macros = self.layout.macros(x);
         let pose = self.layout.pose(x);
-        let shaped = self.shaped(&macros)?.clone();
+        let inflation = self.layout.inflation(x);
+        let shaped = self.shaped(&macros, inflation)?.clone();
         let posed = shaped.pose(&pose)?;
         let heads: Vec<Point3<f64>> = posed
             .joint_transforms()
@@ -195,9 +214,36 @@ impl<'m, 's> Objective<'m, 's> {
             ModelPoint::Midpoint(a, b) => nalgebra::center(&heads[a], &heads[b]),
             ModelPoint::Vertex(v) => posed.skin()[v as usize],
         };
+        let triangles = self.model.skin_triangles();
+        let camera = self.options.camera_centre;
+        let needs_mesh =
+            self.skin.is_some() || (camera.is_some() && self.keypoints.iter().any(|k| k.surface));
+        let model_mesh = if needs_mesh {
+            Some(
+                parry3d::shape::TriMesh::new(
+                    posed.skin().iter().map(convert::point_to_parry).collect(),
+                    triangles.to_vec(),
+                )
+                .map_err(|e| {
+                    FitError::Body(crate::body::BodyError::Rig(format!("posed skin: {e}")))
+                })?,
+            )
+        } else {
+            None
+        };
         let mut kp_sq = 0.0;
-        for (k, robust) in self.keypoints.iter().zip(&mut self.keypoint_robust) {
-            let d = (model_point(k.point) - k.observed).norm();
+        for ((k, robust), offset) in self
+            .keypoints
+            .iter()
+            .zip(&mut self.keypoint_robust)
+            .zip(&mut self.keypoint_offset)
+        {
+            let point = model_point(k.point);
+            *offset = match (camera, &model_mesh) {
+                (Some(c), Some(mesh)) if k.surface => surface_offset(mesh, &c, &point),
+                _ => Vector3::zeros(),
+            };
+            let d = (point - *offset - k.observed).norm();
             kp_sq += d * d;
             *robust = huber(d, self.options.keypoint_huber_m);
         }
@@ -207,9 +253,11 @@ impl<'m, 's> Objective<'m, 's> {
         self.vertices = self.keypoint_vertices();
         self.m2s.clear();
         self.s2m.clear();
-        let Some(skin) = &self.skin else {
+        let (Some(skin), Some(model_mesh)) = (&self.skin, model_mesh) else {
             return Ok((keypoint_rmse, None));
         };
+        // Seen by one camera: model vertices facing it, with their normals.
+        let facing = camera.map(|c| (c, vertex_normals(posed.skin(), triangles)));
         let max_d = self.options.max_correspondence_m;
         let delta = self.options.surface_huber_m;
         let mut sq = 0.0;
@@ -233,15 +281,14 @@ impl<'m, 's> Objective<'m, 's> {
             let Some(normal) = (b - a).cross(&(c - a)).try_normalize(f64::MIN_POSITIVE) else {
                 continue;
             };
+            if let Some((centre, normals)) = &facing
+                && !visible_pair(centre, &p, &normals[v as usize], &target, &normal)
+            {
+                continue;
+            }
             m2s.push((v, target, normal, huber(d, delta)));
         }
         // Scan to model.
-        let triangles = self.model.skin_triangles();
-        let model_mesh = parry3d::shape::TriMesh::new(
-            posed.skin().iter().map(convert::point_to_parry).collect(),
-            triangles.to_vec(),
-        )
-        .map_err(|e| FitError::Body(crate::body::BodyError::Rig(format!("posed skin: {e}"))))?;
         let mut s2m = Vec::new();
         for &o in &skin.samples {
             let q = skin.mesh.vertices()[o as usize];
@@ -290,13 +337,74 @@ impl<'m, 's> Objective<'m, 's> {
     }
 }
 
+/// The soft-tissue offset that costs as much prior as a macro parameter 1 from ½, metres.
+const INFLATION_SCALE_M: f64 = 0.02;
+
+/// `shaped` with every rest skin vertex moved by `inflation` metres along its rest normal.
+pub(super) fn inflate<'m>(
+    shaped: ShapedBody<'m>,
+    inflation: f64,
+) -> Result<ShapedBody<'m>, FitError> {
+    if inflation == 0.0 {
+        return Ok(shaped);
+    }
+    let normals = vertex_normals(shaped.skin(), shaped.model().skin_triangles());
+    let offsets: Vec<Vector3<f64>> = normals.iter().map(|n| n * inflation).collect();
+    Ok(shaped.displaced(&offsets)?)
+}
+
+/// Least cosine between a model vertex normal and the scan normal of its correspondence,
+/// for an observation seen by one camera.
+const MIN_NORMAL_AGREEMENT: f64 = 0.5;
+/// Least share of a correspondence's offset along the scan normal (beyond 5 mm): pairs
+/// whose closest scan point lies on the scan's border, sideways, are dropped.
+const MIN_NORMAL_OFFSET: f64 = 0.7;
+
+/// Whether a model-to-scan pair is usable for a scan seen from `camera`: the model vertex
+/// faces the camera, its normal agrees with the scan's, and the scan point is not a
+/// border point beside it.
+fn visible_pair(
+    camera: &Point3<f64>,
+    model: &Point3<f64>,
+    model_normal: &Vector3<f64>,
+    target: &Point3<f64>,
+    scan_normal: &Vector3<f64>,
+) -> bool {
+    let offset = model - target;
+    let d = offset.norm();
+    model_normal.dot(&(camera - model)) > 0.0
+        && model_normal.dot(scan_normal) > MIN_NORMAL_AGREEMENT
+        && (d < 0.005 || scan_normal.dot(&offset).abs() > MIN_NORMAL_OFFSET * d)
+}
+
+/// The model point minus the point where the ray from `camera` to it first meets the posed
+/// model skin `mesh` (zero when the ray meets nothing before the point).
+fn surface_offset(
+    mesh: &parry3d::shape::TriMesh,
+    camera: &Point3<f64>,
+    point: &Point3<f64>,
+) -> Vector3<f64> {
+    use parry3d::query::RayCast;
+    let to_point = point - camera;
+    let length = to_point.norm();
+    let Some(dir) = to_point.try_normalize(f64::MIN_POSITIVE) else {
+        return Vector3::zeros();
+    };
+    let ray = parry3d::query::Ray::new(convert::point_to_parry(camera), convert::to_parry(&dir));
+    match mesh.cast_local_ray(&ray, length as f32, false) {
+        Some(t) => dir * (length - f64::from(t)).max(0.0),
+        None => Vector3::zeros(),
+    }
+}
+
 impl Residuals for Objective<'_, '_> {
     fn residuals(&mut self, x: &DVector<f64>) -> Result<DVector<f64>, FitError> {
         let macros = self.layout.macros(x);
         let pose = self.layout.pose(x);
         let mut skinned = std::mem::take(&mut self.skinned);
         let vertices = std::mem::take(&mut self.vertices);
-        let shaped = self.shaped(&macros)?;
+        let inflation = self.layout.inflation(x);
+        let shaped = self.shaped(&macros, inflation)?;
         let global = shaped.forward_kinematics(&pose)?;
         shaped.skin_vertices_into(&global, &vertices, &mut skinned)?;
         let head = |j: usize| Point3::from(*global[j].translation());
@@ -304,12 +412,17 @@ impl Residuals for Objective<'_, '_> {
         let mut r = Vec::with_capacity(
             3 * self.keypoints.len() + self.m2s.len() + self.s2m.len() + x.len(),
         );
-        for (k, robust) in self.keypoints.iter().zip(&self.keypoint_robust) {
+        for ((k, robust), offset) in self
+            .keypoints
+            .iter()
+            .zip(&self.keypoint_robust)
+            .zip(&self.keypoint_offset)
+        {
             let p = match k.point {
                 ModelPoint::Joint(j) => head(j),
                 ModelPoint::Midpoint(a, b) => nalgebra::center(&head(a), &head(b)),
                 ModelPoint::Vertex(v) => skinned[slot_of(v)],
-            };
+            } - *offset;
             let s = (k.weight * robust).sqrt();
             r.extend((p - k.observed).iter().map(|d| s * d));
         }
@@ -330,8 +443,11 @@ impl Residuals for Objective<'_, '_> {
             r.push(beta * (x[i] - 0.5));
         }
         let theta = self.options.pose_prior.sqrt();
-        for i in self.layout.joint_offset()..x.len() {
+        for i in self.layout.joint_offset()..self.layout.joint_end() {
             r.push(theta * x[i]);
+        }
+        if self.layout.inflation {
+            r.push(beta * inflation / INFLATION_SCALE_M);
         }
         self.skinned = skinned;
         self.vertices = vertices;

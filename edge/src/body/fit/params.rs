@@ -1,9 +1,12 @@
 //! The parameter vector of the fit and its meaning.
 //!
-//! `x = [free macros…, ω_W (3), t_W (3), ω_j (3) per free joint…]`: macro parameters in
+//! `x = [free macros…, ω_W (3), t_W (3), ω_j (3) per free joint…, δ]`: macro parameters in
 //! `[0, 1]`; the placement `W` has rotation `exp(ω_W) R₀` (`R₀` the initial rotation, `ω_W`
 //! an axis-angle vector in radians) and translation `t_W` in metres; each free joint's local
-//! rotation is `exp(ω_j)` in its rest frame. Every other joint stays at rest.
+//! rotation is `exp(ω_j)` in its rest frame. Every other joint stays at rest. `δ`, present
+//! when [`FitOptions::inflation`](super::FitOptions::inflation) is on, is the soft-tissue
+//! offset in metres: every rest skin vertex moves by `δ` along its rest normal (a uniformly
+//! thicker or thinner body than the macros give), boxed to [`INFLATION_BOUNDS_M`].
 
 use nalgebra::{DVector, UnitQuaternion, Vector3};
 use same_schemas::MacroParameters;
@@ -42,6 +45,9 @@ impl Macro {
     }
 }
 
+/// Bounds of the soft-tissue offset `δ`, metres.
+pub const INFLATION_BOUNDS_M: (f64, f64) = (-0.03, 0.06);
+
 /// Which parameters are free, and the fixed values of the others.
 #[derive(Debug, Clone)]
 pub(super) struct Layout {
@@ -53,11 +59,27 @@ pub(super) struct Layout {
     pub fixed: MacroParameters,
     /// `R₀`.
     pub base_rotation: UnitQuaternion<f64>,
+    /// Whether `δ` is free.
+    pub inflation: bool,
 }
 
 impl Layout {
     pub fn len(&self) -> usize {
-        self.macros.len() + 6 + 3 * self.joints.len()
+        self.macros.len() + 6 + 3 * self.joints.len() + usize::from(self.inflation)
+    }
+
+    /// Index one past the last joint rotation.
+    pub fn joint_end(&self) -> usize {
+        self.joint_offset() + 3 * self.joints.len()
+    }
+
+    /// The soft-tissue offset `δ` of `x`, metres (0 when not free).
+    pub fn inflation(&self, x: &DVector<f64>) -> f64 {
+        if self.inflation {
+            x[self.joint_end()]
+        } else {
+            0.0
+        }
     }
 
     /// Index of `ω_W`.
@@ -87,6 +109,8 @@ impl Layout {
             .map(|i| {
                 if i < self.macros.len() {
                     (0.0, 1.0)
+                } else if self.inflation && i == self.joint_end() {
+                    INFLATION_BOUNDS_M
                 } else {
                     (f64::NEG_INFINITY, f64::INFINITY)
                 }

@@ -1,0 +1,289 @@
+//! `same bench <what>`: benchmarks that need the agents (Zenoh, the recorder). Each reports
+//! ratios against a baseline measured in the same run.
+//!
+//! - `same bench record [--seconds S] [--json]`: recorder throughput with depth-sized camera
+//!   frames (640x480 16-bit depth, 614,400 bytes, at 30 Hz) plus one of each pipeline message
+//!   per second, all **synthetic**. Three figures: raw file-write speed of the same payload
+//!   bytes (the baseline); the recorder's write path (decode, validate, zstd, file) as fast
+//!   as it goes, as a ratio to the baseline; and the recorder agent over real loopback Zenoh
+//!   at 30 Hz for S seconds, with the messages published and recorded (zero loss expected).
+
+use std::fs::File;
+use std::io::{BufWriter, Write as _};
+use std::path::Path;
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+use same_recordings::{RecordingReader, RotatingWriter, RotationPolicy, WriterOptions};
+use same_schemas::{
+    AgentId, AnyMessage, Bytes, CameraFrame, ImageData, ImageFormat, KeyFilter, MessageId,
+    MessageKey, MessageKind, PixelEncoding, examples,
+};
+
+use crate::recorder::{self, RecorderConfig};
+use crate::runtime::{Bus, Mode, ZenohArgs};
+
+/// Options of `same bench`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    #[command(subcommand)]
+    pub what: BenchCommand,
+}
+
+/// The benchmarks.
+#[derive(Debug, clap::Subcommand)]
+pub enum BenchCommand {
+    /// Recorder throughput with depth-sized camera frames (synthetic).
+    Record(RecordArgs),
+}
+
+/// Options of `same bench record`.
+#[derive(Debug, clap::Args)]
+pub struct RecordArgs {
+    /// Seconds of 30 Hz camera frames over Zenoh.
+    #[arg(long, default_value_t = 10)]
+    pub seconds: u64,
+    /// Print the result as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Depth frame size: 640x480 pixels, 16-bit.
+const WIDTH: u32 = 640;
+const HEIGHT: u32 = 480;
+/// Camera rate, frames per second.
+const HZ: u64 = 30;
+
+pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
+    match &args.what {
+        BenchCommand::Record(a) => record(a),
+    }
+}
+
+/// The payloads of `seconds` of traffic, in order: 30 camera frames and one of each pipeline
+/// message per second, as (key, JSON bytes).
+fn traffic(seconds: u64) -> anyhow::Result<Vec<(String, Vec<u8>)>> {
+    let route = examples::route();
+    let AnyMessage::Camera(template) = examples::example(MessageKind::Camera, &route) else {
+        anyhow::bail!("the camera example is not a camera frame");
+    };
+    let camera_key = MessageKey::for_route(&route, MessageKind::Camera).to_string();
+    let pipeline: Vec<AnyMessage> = examples::all(&route)
+        .into_iter()
+        .filter(|m| m.kind() != MessageKind::Camera)
+        .collect();
+    let mut out = Vec::new();
+    for s in 0..seconds {
+        for f in 0..HZ {
+            let i = s * HZ + f;
+            let mut frame: CameraFrame = (*template).clone();
+            frame.envelope.message_id = MessageId::new(format!("cam-{i}"))?;
+            frame.envelope.publish_time_ns += i * 1_000_000_000 / HZ;
+            frame.intrinsics.width = WIDTH;
+            frame.intrinsics.height = HEIGHT;
+            frame.intrinsics.cx = f64::from(WIDTH) / 2.0;
+            frame.intrinsics.cy = f64::from(HEIGHT) / 2.0;
+            // A synthetic depth ramp (mm), different in every frame.
+            let depth: Vec<u8> = (0..WIDTH * HEIGHT)
+                .flat_map(|p| (((p as u64 + i) % 4000) as u16 + 500).to_le_bytes())
+                .collect();
+            frame.depth = ImageData::Raw {
+                encoding: PixelEncoding::Depth16Mm,
+                width: WIDTH,
+                height: HEIGHT,
+                data: Bytes(depth),
+            };
+            frame.rgb = ImageData::Compressed {
+                format: ImageFormat::Jpeg,
+                data: Bytes(vec![0xff; 1024]),
+            };
+            out.push((camera_key.clone(), AnyMessage::from(frame).encode()?));
+        }
+        for m in &pipeline {
+            let mut m = m.clone();
+            m.envelope_mut().message_id = MessageId::new(format!("{}-{s}", m.kind()))?;
+            let key = MessageKey::for_route(&route, m.kind()).to_string();
+            out.push((key, m.encode()?));
+        }
+    }
+    Ok(out)
+}
+
+/// MB (1e6 bytes) per second.
+fn mb_per_s(bytes: u64, elapsed: Duration) -> f64 {
+    bytes as f64 / 1e6 / elapsed.as_secs_f64().max(1e-9)
+}
+
+fn record(args: &RecordArgs) -> anyhow::Result<ExitCode> {
+    let seconds = args.seconds.max(1);
+    let traffic = traffic(seconds)?;
+    let bytes: u64 = traffic.iter().map(|(_, p)| p.len() as u64).sum();
+    let dir = std::env::temp_dir().join(format!("same-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir)?;
+
+    // Baseline: the same bytes straight to a file, synced.
+    let t = Instant::now();
+    {
+        let mut f = BufWriter::new(File::create(dir.join("raw.bin"))?);
+        for (_, p) in &traffic {
+            f.write_all(p)?;
+        }
+        f.into_inner().map_err(|e| e.into_error())?.sync_all()?;
+    }
+    let raw = t.elapsed();
+
+    // The recorder's write path, as fast as it goes.
+    let t = Instant::now();
+    let written = write_path(&dir.join("direct"), &traffic)?;
+    let direct = t.elapsed();
+    anyhow::ensure!(
+        written == traffic.len() as u64,
+        "the write path lost messages"
+    );
+
+    // The recorder agent over loopback Zenoh at 30 Hz.
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()?;
+    let (published, recorded, live) = runtime.block_on(over_zenoh(
+        &dir.join("zenoh"),
+        &traffic,
+        traffic.len() as u64 / seconds,
+    ))?;
+    std::fs::remove_dir_all(&dir)?;
+
+    let result = serde_json::json!({
+        "data": "synthetic: 640x480 16-bit depth frames (614400 bytes raw, base64 in JSON) at 30 Hz, plus one of each pipeline message per second",
+        "seconds": seconds,
+        "messages": traffic.len(),
+        "payload_mb": bytes as f64 / 1e6,
+        "raw_write_mb_s": mb_per_s(bytes, raw),
+        "write_path_mb_s": mb_per_s(bytes, direct),
+        "write_path_ratio_to_raw": raw.as_secs_f64() / direct.as_secs_f64().max(1e-9),
+        "zenoh_published": published,
+        "zenoh_recorded": recorded,
+        "zenoh_lost": published.saturating_sub(recorded),
+        "zenoh_sustained_mb_s": mb_per_s(bytes, live),
+        "zenoh_offered_mb_s": bytes as f64 / 1e6 / seconds as f64,
+    });
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&result)?);
+    } else {
+        println!(
+            "recorder bench (synthetic depth frames), {} s, {} messages, {:.1} MB of JSON",
+            seconds,
+            traffic.len(),
+            bytes as f64 / 1e6
+        );
+        println!(
+            "  raw file write      {:>8.1} MB/s (baseline)",
+            mb_per_s(bytes, raw)
+        );
+        println!(
+            "  recorder write path {:>8.1} MB/s ({:.2}x raw)",
+            mb_per_s(bytes, direct),
+            raw.as_secs_f64() / direct.as_secs_f64().max(1e-9)
+        );
+        println!(
+            "  over Zenoh at 30 Hz {:>8.1} MB/s sustained; {published} published, {recorded} recorded, {} lost",
+            mb_per_s(bytes, live),
+            published.saturating_sub(recorded)
+        );
+    }
+    Ok(if published == recorded {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    })
+}
+
+/// Records the traffic through a [`RotatingWriter`] as the recorder does; returns the count
+/// read back.
+fn write_path(dir: &Path, traffic: &[(String, Vec<u8>)]) -> anyhow::Result<u64> {
+    std::fs::create_dir_all(dir)?;
+    let config = bench_config(dir);
+    let policy = RotationPolicy {
+        dir: dir.to_path_buf(),
+        prefix: config.prefix.clone(),
+        max_file_bytes: config.max_file_bytes,
+        idle_close_ns: u64::MAX,
+    };
+    let mut w = RotatingWriter::new(
+        policy,
+        recorder::metadata(&config),
+        WriterOptions::default(),
+        None,
+    )?;
+    for (i, (key, payload)) in traffic.iter().enumerate() {
+        w.write_received(key, payload, 1_765_000_000_000_000_000 + i as u64)?;
+    }
+    count(&w.finish()?)
+}
+
+fn bench_config(dir: &Path) -> RecorderConfig {
+    RecorderConfig {
+        keyexpr: KeyFilter::all().to_string(),
+        out_dir: dir.to_path_buf(),
+        prefix: "bench".into(),
+        max_file_bytes: u64::MAX,
+        idle_close: recorder::IDLE_CLOSE,
+        scenes: false,
+        agent: AgentId::random(),
+    }
+}
+
+fn count(files: &[std::path::PathBuf]) -> anyhow::Result<u64> {
+    let mut n = 0;
+    for f in files {
+        n += RecordingReader::open(f)?.summary().messages;
+    }
+    Ok(n)
+}
+
+/// Publishes the traffic at its rate to a recorder agent over loopback Zenoh; returns
+/// (published, recorded, elapsed from the first publish to the recorder's finish).
+/// `per_second` messages go out per second, evenly spaced.
+async fn over_zenoh(
+    dir: &Path,
+    traffic: &[(String, Vec<u8>)],
+    per_second: u64,
+) -> anyhow::Result<(u64, u64, Duration)> {
+    let port = std::net::TcpListener::bind("127.0.0.1:0")?
+        .local_addr()?
+        .port();
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let rec = ZenohArgs::loopback(Mode::Peer, &[], std::slice::from_ref(&endpoint))
+        .open()
+        .await?;
+    let tx = ZenohArgs::loopback(Mode::Peer, std::slice::from_ref(&endpoint), &[])
+        .open()
+        .await?;
+    let rec_bus = Bus::new(rec.clone(), crate::producer("same-bench"));
+    let tx_bus = Bus::new(tx.clone(), crate::producer("same-bench"));
+    let config = bench_config(dir);
+    let (stop_tx, stop_rx) = tokio::sync::oneshot::channel::<()>();
+    let recording = tokio::spawn(async move {
+        recorder::run(&rec_bus, &config, async {
+            let _ = stop_rx.await;
+        })
+        .await
+    });
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    let period = Duration::from_nanos(1_000_000_000 / per_second.max(1));
+    let mut tick = tokio::time::interval(period);
+    let start = Instant::now();
+    let mut published = 0;
+    for (key, payload) in traffic {
+        tick.tick().await;
+        tx_bus.put_raw(key, payload.clone()).await?;
+        published += 1;
+    }
+    // Let the last samples arrive, then stop the recorder.
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    let _ = stop_tx.send(());
+    let report = recording.await??;
+    let elapsed = start.elapsed();
+    crate::runtime::close(tx).await?;
+    crate::runtime::close(rec).await?;
+    Ok((published, count(&report.files)?, elapsed))
+}

@@ -1,0 +1,246 @@
+//! The evaluation cohorts and their priors: the real ICRP phantoms (leave-one-out) and a
+//! held-out split of their virtual population (synthetic).
+
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use same_schemas::OrganKey;
+
+use crate::ari::Prior;
+use crate::ari::bones::BONE_GROUPS;
+use crate::ari::cohort::Subject;
+pub use crate::ari::cohort::virtual_population::Warp;
+use crate::ari::cohort::virtual_population::generate_warped;
+use crate::ari::import::labels::{LabelTable, TableKind};
+use crate::ari::import::{self, ImportConfig, nifti};
+use crate::ari::prior::{self, TrainConfig, sha256_hex};
+use crate::ari::regress::Method;
+
+use super::phantom::Phantom;
+use super::{EVAL_ORGANS, EvalError, EvalSubject, Protocol, TrialRecord, evaluate_subject};
+
+/// Default virtual subjects per real subject (as for the committed prior).
+pub const VIRTUAL_PER_SUBJECT: usize = 24;
+/// By default virtual subjects `v0..v15` of each real one train the virtual-split prior;
+/// the rest are held out.
+pub const VIRTUAL_TRAINING: usize = 16;
+/// The seed of the virtual population (as for the committed prior).
+pub const POPULATION_SEED: u64 = 20_240_110;
+/// The ridge penalty of the committed prior.
+pub const RIDGE_LAMBDA: f64 = 1e-3;
+/// Reference BMI of the real phantoms, kg/m² (ICRP reference male 73 kg, 1.76 m; female
+/// 60 kg, 1.63 m; ICRP Publication 89 via Publication 110).
+pub fn reference_bmi(subject: &str) -> Option<f64> {
+    match subject {
+        "icrp_am" => Some(73.0 / (1.76 * 1.76)),
+        "icrp_af" => Some(60.0 / (1.63 * 1.63)),
+        _ => None,
+    }
+}
+
+/// A real subject and its labelled phantom.
+#[derive(Debug, Clone)]
+pub struct RealSubject {
+    pub subject: Subject,
+    pub phantom: Phantom,
+}
+
+/// Imports a real subject from a NIfTI label map (the ARI recipe) and keeps its labels
+/// (resampled to the import's voxel size) as the phantom.
+pub fn load_nifti(
+    id: &str,
+    volume: &Path,
+    labels: &Path,
+    kind: TableKind,
+) -> Result<RealSubject, EvalError> {
+    let config = ImportConfig::default();
+    let table = LabelTable::read(labels, kind)?;
+    let raw = nifti::read_labels(volume)?;
+    let subject = import::volume_subject(id, &raw, &table, &config)?;
+    let phantom =
+        Phantom::new(raw.resample_isotropic(config.voxel_m), &table).ok_or_else(|| {
+            EvalError::Subject {
+                subject: id.to_owned(),
+                message: "singular voxel affine".into(),
+            }
+        })?;
+    Ok(RealSubject { subject, phantom })
+}
+
+/// The ICRP AM and AF phantoms of `data/anatomy/icrp110`.
+pub fn load_icrp(dir: &Path) -> Result<Vec<RealSubject>, EvalError> {
+    ["AM", "AF"]
+        .iter()
+        .map(|p| {
+            load_nifti(
+                &format!("icrp_{}", p.to_lowercase()),
+                &dir.join(format!("{p}.nii.gz")),
+                &dir.join("labels.tsv"),
+                TableKind::Icrp,
+            )
+        })
+        .collect()
+}
+
+/// A prior trained for one evaluation split.
+#[derive(Debug)]
+pub struct SplitPrior {
+    pub label: String,
+    pub prior: Prior,
+    pub sha256: String,
+    pub training_subjects: usize,
+    pub train_time: Duration,
+}
+
+fn train_split(
+    label: String,
+    subjects: &[Subject],
+    reference: &str,
+) -> Result<SplitPrior, EvalError> {
+    let organs: Vec<OrganKey> = EVAL_ORGANS
+        .iter()
+        .filter_map(|k| OrganKey::new(k))
+        .collect();
+    let config = TrainConfig {
+        reference: reference.to_owned(),
+        organs: organs.clone(),
+        method: Method::Ridge {
+            lambda: RIDGE_LAMBDA,
+        },
+        seed: Some(POPULATION_SEED),
+        sources: vec![format!("ATI evaluation split: {label}")],
+        bones: BONE_GROUPS.to_vec(),
+        baseline_organs: organs,
+    };
+    let t = Instant::now();
+    let asset = prior::train(subjects, &config)?;
+    let bytes = asset.to_bytes()?;
+    Ok(SplitPrior {
+        label,
+        sha256: sha256_hex(&bytes),
+        prior: Prior::from_bytes(&bytes)?,
+        training_subjects: subjects.len(),
+        train_time: t.elapsed(),
+    })
+}
+
+/// Everything one evaluation run produced.
+#[derive(Debug)]
+pub struct EvalRun {
+    pub records: Vec<TrialRecord>,
+    pub priors: Vec<(String, String, usize, Duration)>,
+    /// Stage timings (label, duration).
+    pub timings: Vec<(String, Duration)>,
+    /// Subjects that could not be evaluated, and why.
+    pub skipped: Vec<String>,
+}
+
+/// Runs the protocol: each real subject with a leave-one-out prior, then the held-out
+/// virtual subjects with the virtual-split prior. `reals` need complete skeletons.
+pub fn run(
+    reals: &[RealSubject],
+    protocol: &Protocol,
+    mut progress: impl FnMut(&str),
+) -> Result<EvalRun, EvalError> {
+    let mut run = EvalRun {
+        records: Vec::new(),
+        priors: Vec::new(),
+        timings: Vec::new(),
+        skipped: Vec::new(),
+    };
+    let t = Instant::now();
+    let mut populations: Vec<Vec<(Subject, Warp)>> = Vec::new();
+    for r in reals {
+        populations.push(generate_warped(
+            &r.subject,
+            protocol.virtual_per_subject,
+            POPULATION_SEED,
+        )?);
+    }
+    run.timings.push(("virtual population".into(), t.elapsed()));
+
+    let keep_priors = |p: &SplitPrior, run: &mut EvalRun| {
+        run.priors.push((
+            p.label.clone(),
+            p.sha256.clone(),
+            p.training_subjects,
+            p.train_time,
+        ));
+    };
+    // (a) Leave one real subject out (with its virtual subjects).
+    for (i, held) in reals.iter().enumerate() {
+        let mut training: Vec<Subject> = Vec::new();
+        for (j, other) in reals.iter().enumerate() {
+            if i != j {
+                training.push(other.subject.clone());
+                training.extend(populations[j].iter().map(|(s, _)| s.clone()));
+            }
+        }
+        let Some(reference) = training.first().map(|s| s.id.clone()) else {
+            run.skipped.push(format!(
+                "{}: no other real subject to train on",
+                held.subject.id
+            ));
+            continue;
+        };
+        progress(&format!("training without {}", held.subject.id));
+        let prior = train_split(
+            format!("leave-one-out without {}", held.subject.id),
+            &training,
+            &reference,
+        )?;
+        keep_priors(&prior, &mut run);
+        progress(&format!("trials of {}", held.subject.id));
+        let t = Instant::now();
+        match EvalSubject::new(
+            &held.subject,
+            held.phantom.clone(),
+            reference_bmi(&held.subject.id),
+        ) {
+            Ok(s) => run.records.extend(evaluate_subject(
+                &prior.prior,
+                &s,
+                protocol,
+                protocol.trials_real,
+            )?),
+            Err(e) => run.skipped.push(e.to_string()),
+        }
+        run.timings
+            .push((format!("trials of {}", held.subject.id), t.elapsed()));
+    }
+    // (b) The virtual split.
+    let mut training: Vec<Subject> = reals.iter().map(|r| r.subject.clone()).collect();
+    for p in &populations {
+        training.extend(
+            p.iter()
+                .take(protocol.virtual_training)
+                .map(|(s, _)| s.clone()),
+        );
+    }
+    if let Some(reference) = training.first().map(|s| s.id.clone()) {
+        progress("training the virtual split");
+        let prior = train_split("virtual split".into(), &training, &reference)?;
+        keep_priors(&prior, &mut run);
+        let t = Instant::now();
+        for (r, population) in reals.iter().zip(&populations) {
+            for (s, warp) in population.iter().skip(protocol.virtual_training) {
+                progress(&format!("trials of {}", s.id));
+                let bmi = reference_bmi(&r.subject.id).map(|b| b * warp.bmi_factor());
+                match EvalSubject::new(s, r.phantom.warped(warp.clone()), bmi) {
+                    Ok(e) => run.records.extend(evaluate_subject(
+                        &prior.prior,
+                        &e,
+                        protocol,
+                        protocol.trials_virtual,
+                    )?),
+                    Err(e) => run.skipped.push(e.to_string()),
+                }
+            }
+        }
+        run.timings.push((
+            "trials of the held-out virtual subjects".into(),
+            t.elapsed(),
+        ));
+    }
+    Ok(run)
+}
