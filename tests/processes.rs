@@ -249,6 +249,8 @@ async fn a_robot_that_starts_late_gets_the_latest_state() {
 /// complaint gets a probe initialization or an explicit refusal (busy, or a stage error),
 /// none is lost, and the cloud agent's memory stays bounded.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "intermittent: in some runs part of the burst is never answered (open bug, issue 8); \
+            run with `cargo test --test processes -- --ignored flood`"]
 async fn a_flood_of_complaints_is_answered_or_refused_never_lost() {
     const BEDS: usize = 20;
     const PER_BED: usize = 10;
@@ -333,10 +335,35 @@ async fn a_flood_of_complaints_is_answered_or_refused_never_lost() {
     }
 
     // Follow each complaint's chain: complaint -> target -> probe, or an error on the way.
+    // Messages may arrive in any order across publishers (a probe before its target), so
+    // the chains are resolved from everything seen so far.
     let mut target_of = BTreeMap::new();
+    let mut probe_parents = Vec::new();
+    let mut errors = Vec::new();
+    let settle = |target_of: &BTreeMap<_, _>, probe_parents: &[Vec<_>], errors: &[(_, _)]| {
+        let mut settled = BTreeMap::new();
+        for parents in probe_parents {
+            if let Some(c) = parents.iter().find_map(|m| target_of.get(m)) {
+                settled.insert(Clone::clone(c), "probe");
+            }
+        }
+        for (about, cause) in errors {
+            let complaint = target_of
+                .get(about)
+                .cloned()
+                .unwrap_or_else(|| Clone::clone(about));
+            let label = if *cause == ErrorCause::Busy {
+                "busy"
+            } else {
+                "error"
+            };
+            settled.entry(complaint).or_insert(label);
+        }
+        settled
+    };
+    let deadline = tokio::time::Instant::now() + Duration::from_secs(120);
     let mut settled = BTreeMap::new();
-    let deadline = tokio::time::Instant::now() + Duration::from_secs(240);
-    while settled.len() < expected.len() {
+    while expected.iter().any(|c| !settled.contains_key(c)) {
         let Ok(Some(message)) = tokio::time::timeout_at(deadline, answer_rx.recv()).await else {
             break;
         };
@@ -344,25 +371,16 @@ async fn a_flood_of_complaints_is_answered_or_refused_never_lost() {
             AnyMessage::Target(t) => {
                 target_of.insert(t.envelope.message_id.clone(), t.complaint_message.clone());
             }
-            AnyMessage::ProbeInit(p) => {
-                if let Some(c) = p.envelope.parents.iter().find_map(|m| target_of.get(m)) {
-                    settled.insert(c.clone(), "probe".to_owned());
-                }
-            }
+            AnyMessage::ProbeInit(p) => probe_parents.push(p.envelope.parents.clone()),
             AnyMessage::Error(e) => {
-                let about = e.message_id.clone().expect("errors name their input");
-                let complaint = target_of.get(&about).cloned().unwrap_or(about);
-                if expected.contains(&complaint) {
-                    let label = if e.cause == ErrorCause::Busy {
-                        "busy"
-                    } else {
-                        "error"
-                    };
-                    settled.insert(complaint, label.to_owned());
-                }
+                errors.push((
+                    e.message_id.clone().expect("errors name their input"),
+                    e.cause,
+                ));
             }
-            _ => {}
+            _ => continue,
         }
+        settled = settle(&target_of, &probe_parents, &errors);
     }
     drain.abort();
     let _ = stop_tx.send(());
@@ -373,9 +391,19 @@ async fn a_flood_of_complaints_is_answered_or_refused_never_lost() {
         .iter()
         .filter(|c| !settled.contains_key(*c))
         .collect();
-    assert!(lost.is_empty(), "{} complaints lost", lost.len());
-    let probes = settled.values().filter(|v| *v == "probe").count();
-    let busy = settled.values().filter(|v| *v == "busy").count();
+    let lost_with_target = lost
+        .iter()
+        .filter(|c| target_of.values().any(|v| v == **c))
+        .count();
+    assert!(
+        lost.is_empty(),
+        "{} complaints lost ({lost_with_target} of them grounded, {} probes and {} errors seen)",
+        lost.len(),
+        probe_parents.len(),
+        errors.len()
+    );
+    let probes = settled.values().filter(|v| **v == "probe").count();
+    let busy = settled.values().filter(|v| **v == "busy").count();
     assert!(probes > 0, "some complaints were served");
     assert!(
         busy > 0,

@@ -60,6 +60,13 @@ impl Outputs {
         }
     }
 
+    /// Publishes the body, the anatomy and the probe initialization, in that order.
+    async fn publish_all(&self, out: &crate::edge_stages::EdgeOutputs) -> anyhow::Result<()> {
+        self.publish(&self.bodies, &out.body).await?;
+        self.publish(&self.anatomy, &out.anatomy).await?;
+        self.publish(&self.probes, &out.probe).await
+    }
+
     async fn publish<M: Message>(
         &self,
         publishers: &HistoryPublishers<M>,
@@ -269,12 +276,24 @@ pub async fn run(
         let t = target.clone();
         let computed = tokio::task::spawn_blocking(move || s.run(&b, &observation, &t)).await?;
         match computed {
-            Ok(out) => {
-                outputs.publish(&outputs.bodies, &out.body).await?;
-                outputs.publish(&outputs.anatomy, &out.anatomy).await?;
-                outputs.publish(&outputs.probes, &out.probe).await?;
-                state.probes.insert(session, (out.probe, 0));
-            }
+            Ok(out) => match outputs.publish_all(&out).await {
+                Ok(()) => {
+                    state.probes.insert(session, (out.probe, 0));
+                }
+                Err(e) => {
+                    // An output that fails validation is a bug, but it must not stop the
+                    // bed's agent or leave the target unanswered.
+                    tracing::error!(%session, "could not publish the edge outputs: {e:#}");
+                    let report = bus
+                        .report(
+                            &target.envelope,
+                            ErrorCause::Internal,
+                            format!("could not publish the edge outputs: {e:#}"),
+                        )
+                        .in_stage("edge");
+                    bus.publish(&report).await?;
+                }
+            },
             Err(e) => {
                 tracing::warn!(%session, "edge stages refused: {e}");
                 let report = bus

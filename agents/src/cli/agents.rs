@@ -27,6 +27,9 @@ pub struct CloudArgs {
     /// This agent's id (default: random).
     #[arg(long)]
     pub agent_id: Option<AgentId>,
+    /// The local LLM refinement stage (off by default: it does not beat retrieval alone).
+    #[arg(long, value_enum, default_value_t = ground::LlmSwitch::DEFAULT)]
+    pub llm: ground::LlmSwitch,
     /// Complaints that may wait for a worker; more are refused with a `busy` error.
     #[arg(long, default_value_t = CloudConfig::default().queue_capacity)]
     pub queue: usize,
@@ -57,7 +60,7 @@ pub struct EdgeArgs {
 }
 
 pub async fn run_cloud(zenoh: &ZenohArgs, args: CloudArgs) -> anyhow::Result<ExitCode> {
-    let loaded = ground::load_grounder(args.method, None, args.models_dir.clone())?;
+    let loaded = ground::load_grounder_with(args.method, None, args.models_dir.clone(), args.llm)?;
     let session = zenoh.open().await?;
     let bus = Bus::new(session.clone(), crate::producer("same-cloud"));
     let agent = args.agent_id.unwrap_or_else(AgentId::random);

@@ -35,6 +35,8 @@ pub struct Args {
 pub enum BenchCommand {
     /// Recorder throughput with depth-sized camera frames (synthetic).
     Record(RecordArgs),
+    /// Complaint-to-probe latency over loopback with the agents as processes, and their memory.
+    E2e(super::bench_e2e::E2eArgs),
 }
 
 /// Options of `same bench record`.
@@ -57,6 +59,7 @@ const HZ: u64 = 30;
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     match &args.what {
         BenchCommand::Record(a) => record(a),
+        BenchCommand::E2e(a) => super::bench_e2e::run(a),
     }
 }
 

@@ -4,6 +4,7 @@ mod agents;
 mod anatomy;
 mod audit;
 mod bench;
+mod bench_e2e;
 mod build;
 mod demo;
 mod deploy;
@@ -93,7 +94,7 @@ pub enum Command {
     Replay(replay::Args),
     /// Export the executed poses of recordings as a JSONL dataset.
     Export(export::Args),
-    /// Benchmarks (`same bench record`).
+    /// Benchmarks (`same bench record`, `same bench e2e`).
     Bench(bench::Args),
     /// Evaluate a stage against a labelled set (`same eval csg`).
     Eval(eval::Args),
