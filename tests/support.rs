@@ -58,12 +58,9 @@ impl Drop for Running {
 }
 
 impl Running {
-    /// Its resident memory now, in bytes (Linux `/proc`), if it can be read.
+    /// Its resident memory now, in bytes, if it can be read.
     pub fn rss_bytes(&self) -> Option<u64> {
-        let status = std::fs::read_to_string(format!("/proc/{}/status", self.0.id())).ok()?;
-        let line = status.lines().find(|l| l.starts_with("VmRSS:"))?;
-        let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
-        Some(kb * 1024)
+        same_agents::memory::resident_bytes(self.0.id())
     }
 
     /// Its standard output, line by line (only for [`spawn_piped`]).

@@ -10,6 +10,7 @@ pub mod cloud_agent;
 pub mod demo;
 pub mod edge_agent;
 pub mod edge_stages;
+pub mod memory;
 pub mod models;
 pub mod recorder;
 pub mod robot;

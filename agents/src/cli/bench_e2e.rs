@@ -53,15 +53,7 @@ impl Agent {
 
     /// Resident memory, MiB (Linux `/proc`).
     fn rss_mib(&self) -> Option<f64> {
-        let status = std::fs::read_to_string(format!("/proc/{}/status", self.0.id())).ok()?;
-        let kb: f64 = status
-            .lines()
-            .find(|l| l.starts_with("VmRSS:"))?
-            .split_whitespace()
-            .nth(1)?
-            .parse()
-            .ok()?;
-        Some(kb / 1024.0)
+        crate::memory::resident_bytes(self.0.id()).map(|b| b as f64 / (1024.0 * 1024.0))
     }
 }
 

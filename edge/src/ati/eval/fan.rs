@@ -135,9 +135,7 @@ impl FanModel {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ari::import::labels::{LabelTable, TableKind};
-    use crate::ari::import::volume::{Affine, LabelVolume};
-    use nalgebra::{Matrix3, Translation3, UnitQuaternion};
+    use nalgebra::{Translation3, UnitQuaternion};
 
     /// A 40 cm slab of soft tissue (z 0..0.4), a target block at depth 8-16 cm under
     /// x, y in 0.15..0.25, and optionally a bone plate at depth 4 cm.
@@ -159,16 +157,7 @@ mod tests {
                 }
             }
         }
-        let affine = Affine {
-            linear: Matrix3::identity() * 0.01,
-            offset: Vector3::zeros(),
-        };
-        let table = LabelTable::parse(
-            "id\tname\tgroup\n1\tfat\tresidual_soft_tissue\n2\tLiver\tliver\n3\tRibs\tribs\n",
-            TableKind::Icrp,
-        )
-        .unwrap();
-        Phantom::new(LabelVolume::new([n, n, n], labels, affine).unwrap(), &table).unwrap()
+        super::super::phantom::toy_phantom([n, n, n], labels)
     }
 
     /// A probe on the slab's top face (z = 0.39) at (0.2, 0.2), looking down (-z), marker +x.

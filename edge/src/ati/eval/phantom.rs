@@ -154,11 +154,30 @@ impl Phantom {
     }
 }
 
+/// A test phantom on a 1 cm grid from raw labels: 1 soft tissue, 2 liver, 3 ribs.
+#[cfg(test)]
+pub(crate) fn toy_phantom(dims: [usize; 3], labels: Vec<u16>) -> Phantom {
+    use crate::ari::import::labels::TableKind;
+    use crate::ari::import::volume::Affine;
+    let affine = Affine {
+        linear: Matrix3::identity() * 0.01,
+        offset: Vector3::zeros(),
+    };
+    let table = LabelTable::parse(
+        "id\tname\tgroup\n1\tfat\tresidual_soft_tissue\n2\tLiver\tliver\n3\tRibs\tribs\n",
+        TableKind::Icrp,
+    )
+    .expect("the toy label table parses");
+    Phantom::new(
+        LabelVolume::new(dims, labels, affine).expect("a consistent toy volume"),
+        &table,
+    )
+    .expect("a toy phantom")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ari::import::labels::TableKind;
-    use crate::ari::import::volume::Affine;
 
     /// A 1 cm grid: body label 1 everywhere inside a box, a liver block (2), a rib slab (3).
     pub(crate) fn block_phantom() -> Phantom {
@@ -178,16 +197,7 @@ mod tests {
                 }
             }
         }
-        let affine = Affine {
-            linear: Matrix3::identity() * 0.01,
-            offset: Vector3::zeros(),
-        };
-        let table = LabelTable::parse(
-            "id\tname\tgroup\n1\tfat\tresidual_soft_tissue\n2\tLiver\tliver\n3\tRibs\tribs\n",
-            TableKind::Icrp,
-        )
-        .unwrap();
-        Phantom::new(LabelVolume::new(dims, labels, affine).unwrap(), &table).unwrap()
+        toy_phantom(dims, labels)
     }
 
     #[test]

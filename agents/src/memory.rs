@@ -1,0 +1,15 @@
+//! Resident memory of a process, for the benchmarks and tests that bound it.
+
+/// The resident set size of process `pid`, bytes, from Linux `/proc/<pid>/status`; `None`
+/// where that cannot be read (another OS, or the process is gone).
+pub fn resident_bytes(pid: u32) -> Option<u64> {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
+    let kib: u64 = status
+        .lines()
+        .find(|l| l.starts_with("VmRSS:"))?
+        .split_whitespace()
+        .nth(1)?
+        .parse()
+        .ok()?;
+    Some(kib * 1024)
+}
