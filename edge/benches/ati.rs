@@ -259,6 +259,10 @@ fn bench(c: &mut Criterion) {
         naive_s * 1e3,
         naive_s / bvh_s
     );
+    // The machine may be shared: report its load with the timings.
+    if let Ok(load) = std::fs::read_to_string("/proc/loadavg") {
+        println!("load average (1, 5, 15 min): {}", load.trim());
+    }
 }
 
 criterion_group!(benches, bench);

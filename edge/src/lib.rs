@@ -4,6 +4,7 @@
 pub mod ari;
 pub mod ati;
 pub mod body;
+pub mod camera;
 pub mod convert;
 pub mod mesh_io;
 pub mod synth;

@@ -4,20 +4,17 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use same_edge::ari::bones::BONE_GROUPS;
-use same_edge::ari::cohort::{CohortManifest, virtual_population};
-use same_edge::ari::import::ImportConfig;
+use nalgebra::{Matrix3, Point3, Vector3};
+use same_edge::ari::import::labels::{LabelTable, TableKind};
+use same_edge::ari::import::volume::{Affine, LabelVolume};
+use same_edge::ari::import::{ImportConfig, volume_subject};
 use same_edge::ari::instantiate::{PRIOR_V2, PRIOR_V2_MANIFEST};
-use same_edge::ari::prior::{self, PriorAsset, TrainConfig, sha256_hex};
-use same_edge::ari::regress::Method;
+use same_edge::ari::prior::{self, PriorAsset, sha256_hex};
+use same_edge::ari::skeleton::{Joint, PartialSkeleton};
 use same_edge::ari::{AriError, Options, Prior, Skeleton};
 use same_edge::body::{BodyModel, JointTransform};
-use same_schemas::vocab::{LabelSource, OrganKey, organ_for_label};
+use same_schemas::vocab::OrganKey;
 use same_schemas::{Frame, MacroParameters, Validate};
-
-const SEED: u64 = 20_240_110;
-const VIRTUAL_PER_SUBJECT: usize = 24;
-const RIDGE_LAMBDA: f64 = 1e-3;
 
 fn manifest() -> serde_json::Value {
     serde_json::from_str(PRIOR_V2_MANIFEST).expect("manifest is JSON")
@@ -141,156 +138,147 @@ fn unknown_organ_and_bad_assets_are_typed_errors() {
     assert!(matches!(Prior::from_bytes(b"{}"), Err(AriError::Asset(_))));
 }
 
+#[test]
+fn degenerate_rigs_are_typed_errors() {
+    // Hips and shoulders on one line: no lateral cue, no ACS.
+    let mut s = PartialSkeleton::default();
+    s.set(Joint::LeftHip, Point3::new(0.0, 0.0, 0.0));
+    s.set(Joint::RightHip, Point3::new(0.0, 0.1, 0.0));
+    s.set(Joint::LeftShoulder, Point3::new(0.0, 0.5, 0.0));
+    s.set(Joint::RightShoulder, Point3::new(0.0, 0.6, 0.0));
+    s.set(Joint::Neck, Point3::new(0.0, 0.7, 0.0));
+    assert!(matches!(s.complete(), Err(AriError::DegenerateRig(_))));
+    // A non-finite joint.
+    let mut joints = *rest_skeleton().joints();
+    joints[Joint::Neck.index()].x = f64::NAN;
+    assert!(matches!(
+        Skeleton::new(joints),
+        Err(AriError::DegenerateRig(_))
+    ));
+    // A rig in the wrong frame, and one without the neck bone.
+    let prior = Prior::v2().unwrap();
+    let model = BodyModel::committed().unwrap();
+    let shaped = model
+        .shape(&MacroParameters {
+            gender: 0.0,
+            age: 0.5,
+            muscle: 0.5,
+            weight: 0.5,
+            height: 0.5,
+            proportions: 0.5,
+        })
+        .unwrap();
+    let camera = shaped.rest_rig(Frame::Camera, &JointTransform::identity());
+    assert!(matches!(
+        prior.instantiate_rig(&camera, Options::default()),
+        Err(AriError::DegenerateRig(_))
+    ));
+    let mut headless = shaped.rest_rig(Frame::World, &JointTransform::identity());
+    headless.joints.retain(|j| j.name != "neck01");
+    assert!(matches!(
+        prior.instantiate_rig(&headless, Options::default()),
+        Err(AriError::MissingJoint(Joint::Neck))
+    ));
+}
+
+/// A box of body (label 2, `skin` group present) on a grid of `voxel` units per voxel.
+fn body_volume(voxel: f64, filled: bool) -> LabelVolume {
+    let dims = [20, 40, 12];
+    let labels = (0..dims[0] * dims[1] * dims[2])
+        .map(|i| {
+            let (x, y, z) = (i % 20, (i / 20) % 40, i / 800);
+            let inside = (2..18).contains(&x) && (2..38).contains(&y) && (2..10).contains(&z);
+            if filled && inside { 2 } else { 0 }
+        })
+        .collect();
+    let affine = Affine {
+        linear: Matrix3::identity() * voxel,
+        offset: Vector3::zeros(),
+    };
+    LabelVolume::new(dims, labels, affine).expect("a consistent volume")
+}
+
+#[test]
+fn empty_and_wrong_unit_skins_are_typed_errors() {
+    let table = LabelTable::parse(
+        "id\tname\tgroup\n1\tSkin\tskin\n2\tResidual tissue\tresidual_soft_tissue\n",
+        TableKind::Icrp,
+    )
+    .unwrap();
+    let config = ImportConfig {
+        voxel_m: 0.02,
+        min_skin_ml: 1.0,
+        ..ImportConfig::default()
+    };
+    // 2 cm voxels: a 0.3 x 0.7 x 0.15 m body imports.
+    let ok = volume_subject("box", &body_volume(0.02, true), &table, &config).unwrap();
+    assert!(ok.skin.is_some());
+    // The same grid read as millimetres-as-metres (20 m voxels): wrong units.
+    let mm = ImportConfig {
+        voxel_m: 20.0,
+        min_skin_ml: 1.0,
+        ..ImportConfig::default()
+    };
+    let err = volume_subject("box_mm", &body_volume(20.0, true), &table, &mm).unwrap_err();
+    assert!(matches!(err, AriError::SkinScale { .. }), "{err}");
+    // No body voxels at all: an empty skin.
+    let err = volume_subject("empty", &body_volume(0.02, false), &table, &config).unwrap_err();
+    assert!(matches!(err, AriError::EmptySkin { .. }), "{err}");
+}
+
 fn data() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/anatomy")
 }
 
-/// Regenerates `edge/assets/ari_prior_v2.json` and its manifest from `data/anatomy`:
-/// `cargo test -p same-edge --test ari -- --ignored build_prior_v2`.
+/// Retrains the committed prior from `data/anatomy` through the library path of `same train
+/// prior` (the shipped cohort manifest, the committed recipe, no cache) and checks that it
+/// is bit-identical to `edge/assets/ari_prior_v2.json`; with `SAME_WRITE_PRIOR=1` it writes
+/// the asset and its manifest instead:
+/// `cargo test -p same-edge --test ari -- --ignored build_prior_v2 --nocapture`.
 #[test]
-#[ignore = "needs data/anatomy; regenerates the committed prior"]
+#[ignore = "needs data/anatomy; minutes"]
 fn build_prior_v2() {
-    let data = data().canonicalize().unwrap();
-    let dir = tempfile::tempdir().unwrap();
-    let d = data.display();
-    std::fs::write(
-        dir.path().join("cohort.tsv"),
-        format!(
-            "subject\tkind\tpath\tlabels\ttable\n\
-             icrp_am\tnifti\t{d}/icrp110/AM.nii.gz\t{d}/icrp110/labels.tsv\ticrp\n\
-             icrp_af\tnifti\t{d}/icrp110/AF.nii.gz\t{d}/icrp110/labels.tsv\ticrp\n\
-             totalseg_example\tnifti\t{d}/totalsegmentator_example/seg.nii.gz\t{d}/totalsegmentator_example/classes.tsv\ttotalsegmentator\n\
-             hubmap_vh_male\tmeshes\t{d}/hubmap_vh_male\t-\t-\n"
-        ),
-    )
-    .unwrap();
-    let t = Instant::now();
-    let real = CohortManifest::read(dir.path())
-        .unwrap()
-        .import(&ImportConfig::default())
-        .unwrap();
-    eprintln!("import: {:?}", t.elapsed());
-    for s in &real {
-        eprintln!(
-            "{}: organs {:?}, bones {:?}, skin {}, missing joints {:?}, notes {:?}",
-            s.id,
-            s.organs.keys().map(|k| k.as_str()).collect::<Vec<_>>(),
-            s.bones.keys().collect::<Vec<_>>(),
-            s.skin.as_ref().map_or(0, |m| m.vertices().len()),
-            s.skeleton.missing(),
-            s.notes
-        );
-    }
-    let mut subjects = real.clone();
-    for s in &real {
-        if s.skeleton.complete().is_ok() {
-            subjects.extend(virtual_population::generate(s, VIRTUAL_PER_SUBJECT, SEED).unwrap());
-        }
-    }
-    let paper = [
-        "aorta",
-        "bladder",
-        "heart",
-        "left kidney",
-        "right kidney",
-        "liver",
-        "lung",
-        "pancreas",
-        "spleen",
-        "thyroid",
-    ];
-    let mut organs: Vec<OrganKey> = paper
-        .iter()
-        .flat_map(|p| organ_for_label(LabelSource::Paper, p))
-        .chain(OrganKey::new("lung_right"))
-        .chain(OrganKey::new("inferior_vena_cava"))
-        .collect();
-    let mut seen = Vec::new();
-    organs.retain(|k| {
-        let new = !seen.contains(k);
-        seen.push(*k);
-        new
-    });
-    let trainable: Vec<OrganKey> = organs
-        .into_iter()
-        .filter(|k| {
-            let ok = subjects
-                .iter()
-                .any(|s| s.organs.contains_key(k) && s.skeleton.complete().is_ok());
-            if !ok {
-                eprintln!(
-                    "{}: no subject with a complete skeleton has it; not in the prior",
-                    k.as_str()
-                );
-            }
-            ok
-        })
-        .collect();
-    let config = TrainConfig {
-        reference: "icrp_am".into(),
-        organs: trainable,
-        // OLS on the near-collinear features of a two-subject population extrapolates
-        // wildly on a body-model rig; a small ridge penalty keeps the regressors bounded.
-        method: Method::Ridge {
-            lambda: RIDGE_LAMBDA,
-        },
-        seed: Some(SEED),
-        bones: BONE_GROUPS.to_vec(),
-        baseline_organs: ["liver", "kidney_right", "kidney_left"]
-            .iter()
-            .filter_map(|k| OrganKey::new(k))
-            .collect(),
-        sources: vec![
-            "data/anatomy/icrp110 AM, AF (ICRP Publication 110)".into(),
-            format!("virtual population: {VIRTUAL_PER_SUBJECT} per real subject, seed {SEED}"),
-        ],
+    use same_edge::ari::recipe;
+    use same_edge::ari::training::{TrainOptions, train_cohort};
+    let options = TrainOptions {
+        manifest: Path::new(env!("CARGO_MANIFEST_DIR")).join("src/ari/cohort/shipped.tsv"),
+        cohort_dir: data(),
+        import: ImportConfig::default(),
+        virtual_per_subject: recipe::VIRTUAL_PER_SUBJECT,
+        seed: recipe::POPULATION_SEED,
+        reference: None,
+        method: recipe::method(),
+        sources: vec!["data/anatomy/icrp110 AM, AF (ICRP Publication 110)".into()],
+        cache_dir: None,
     };
     let t = Instant::now();
-    let asset = prior::train(&subjects, &config).unwrap();
-    eprintln!("train: {:?}", t.elapsed());
-    for o in &asset.organs {
-        eprintln!(
-            "{}: joints {:?}, real {}, virtual {}, rejected {}, sigma_pos mm {:.1?}, sigma_scale {:.3?}",
-            o.organ.as_str(),
-            o.fit.joints.joints(),
-            o.fit.real_subjects,
-            o.fit.virtual_subjects,
-            o.fit.rejected,
-            o.fit.sigma2_pos.map(|v| v.sqrt() * 1e3),
-            o.fit.sigma2_scale.map(f64::sqrt)
+    let trained = train_cohort(&options, |_| {}).unwrap();
+    eprintln!("trained in {:?}: {:?}", t.elapsed(), trained.timings);
+    for n in &trained.registration.notes {
+        eprintln!("{n}");
+    }
+    let bytes = trained.bytes;
+    if std::env::var_os("SAME_WRITE_PRIOR").is_some() {
+        let assets = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets");
+        std::fs::write(assets.join("ari_prior_v2.json"), &bytes).unwrap();
+        let manifest = serde_json::json!({
+            "name": "ari_prior",
+            "format_version": prior::FORMAT_VERSION,
+            "file": "ari_prior_v2.json",
+            "bytes": bytes.len(),
+            "sha256": sha256_hex(&bytes),
+            "citation": prior::ICRP_CITATION,
+            "organs": trained.asset.organs.len(),
+            "bones": trained.asset.bones.iter().map(|b| b.bone.as_str()).collect::<Vec<_>>(),
+        });
+        let mut text = serde_json::to_string_pretty(&manifest).unwrap();
+        text.push('\n');
+        std::fs::write(assets.join("ari_prior_v2.manifest.json"), text).unwrap();
+    } else {
+        assert_eq!(
+            sha256_hex(&bytes),
+            sha256_hex(PRIOR_V2),
+            "retraining reproduces the committed prior bit for bit"
         );
     }
-    for b in &asset.bones {
-        eprintln!(
-            "{}: joints {:?}, template {} vertices / {} triangles, real {}, virtual {}, sigma_pos mm {:.1?}",
-            b.bone,
-            b.fit.joints.joints(),
-            b.fit.template_vertices.len(),
-            b.fit.template_triangles.len(),
-            b.fit.real_subjects,
-            b.fit.virtual_subjects,
-            b.fit.sigma2_pos.map(|v| v.sqrt() * 1e3),
-        );
-    }
-    let bytes = asset.to_bytes().unwrap();
-    let again = prior::train(&subjects, &config)
-        .unwrap()
-        .to_bytes()
-        .unwrap();
-    assert_eq!(bytes, again, "training is deterministic");
-    let assets = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets");
-    std::fs::write(assets.join("ari_prior_v2.json"), &bytes).unwrap();
-    let manifest = serde_json::json!({
-        "name": "ari_prior",
-        "format_version": prior::FORMAT_VERSION,
-        "file": "ari_prior_v2.json",
-        "bytes": bytes.len(),
-        "sha256": sha256_hex(&bytes),
-        "citation": prior::ICRP_CITATION,
-        "organs": asset.organs.len(),
-        "bones": asset.bones.iter().map(|b| b.bone.as_str()).collect::<Vec<_>>(),
-    });
-    let mut text = serde_json::to_string_pretty(&manifest).unwrap();
-    text.push('\n');
-    std::fs::write(assets.join("ari_prior_v2.manifest.json"), text).unwrap();
 }

@@ -372,3 +372,87 @@ fn the_ray_of_each_candidate_meets_the_target_through_the_body() {
         assert!(input.skin().contains(&Point3::from(mid.coords)));
     }
 }
+
+#[test]
+fn a_ray_that_never_meets_the_skin_gives_no_seed_and_no_candidate() {
+    use same_edge::ati::candidates::candidate_set;
+    use same_edge::ati::seed::seeds;
+    use same_edge::ati::views::access_axes;
+    let acs = Isometry3::identity();
+    let index = SkinIndex::new(&skin(&acs)).expect("skin");
+    // From outside the trunk, pointing away from it: the ray never meets the skin.
+    let outside = Point3::new(0.0, 0.0, 0.5);
+    let away = nalgebra::Unit::new_normalize(Vector3::z());
+    assert!(index.first_hit(&outside, &away).is_none());
+    let body = same_edge::body::Acs {
+        origin: Point3::origin(),
+        axes: nalgebra::Rotation3::identity(),
+    };
+    let axes = access_axes(OrganKey::new("liver").expect("organ"), &body);
+    let none = seeds(&index, &outside, &axes);
+    assert!(none.is_empty(), "{none:?}");
+    assert!(candidate_set(&index, &outside, &none, &AtiConfig::default()).is_empty());
+    // From inside, a bound shorter than the skin's distance finds nothing; a longer one the
+    // same hit as the unbounded ray.
+    let inside = Point3::origin();
+    let hit = index.first_hit(&inside, &away).expect("a hit from inside");
+    assert!(
+        (hit.distance_m - TRUNK[2]).abs() < 2e-3,
+        "{}",
+        hit.distance_m
+    );
+    assert!(
+        index
+            .first_hit_within(&inside, &away, hit.distance_m - 1e-3)
+            .is_none()
+    );
+    assert_eq!(
+        index.first_hit_within(&inside, &away, hit.distance_m + 1e-3),
+        Some(hit)
+    );
+}
+
+#[test]
+fn skeletal_clearance_equals_parrys_segment_mesh_distance() {
+    use parry3d::math::Pose;
+    use parry3d::query;
+    use parry3d::shape::Segment;
+    let acs = Isometry3::identity();
+    let bones = ribs(&acs);
+    let index = SkeletonIndex::new(&bones)
+        .expect("bones")
+        .expect("a skeleton");
+    let mut vertices = Vec::new();
+    let mut triangles = Vec::new();
+    for b in &bones {
+        let offset = vertices.len() as u32;
+        vertices.extend(
+            b.mesh
+                .vertices
+                .iter()
+                .map(|v| parry3d::math::Vector::from(*v)),
+        );
+        triangles.extend(b.mesh.triangles.iter().map(|t| t.map(|k| k + offset)));
+    }
+    let mesh = TriMesh::new(vertices, triangles).expect("mesh");
+    let target = Point3::new(-0.06, 0.12, 0.0);
+    let mut blocked = 0;
+    for i in 0..200 {
+        // Entry points over the anterior trunk around the ribs.
+        let (u, v) = ((i % 20) as f64 / 19.0 - 0.5, (i / 20) as f64 / 9.0 - 0.5);
+        let q = Point3::new(0.3 * u, 0.12 + 0.3 * v, TRUNK[2]);
+        for cap in [0.01, 0.05] {
+            let ours = index.clearance_m(&q, &target, cap);
+            let segment = Segment::new(
+                parry3d::math::Vector::new(q.x as f32, q.y as f32, q.z as f32),
+                parry3d::math::Vector::new(target.x as f32, target.y as f32, target.z as f32),
+            );
+            let theirs = query::distance(&Pose::IDENTITY, &segment, &Pose::IDENTITY, &mesh)
+                .expect("supported");
+            let want = f64::from(theirs.distance).min(cap);
+            assert!((ours - want).abs() < 1e-5, "{q}: {ours} vs {want}");
+            blocked += usize::from(ours < cap);
+        }
+    }
+    assert!(blocked > 20, "the ribs block some paths: {blocked}");
+}

@@ -14,13 +14,15 @@ use anyhow::Context as _;
 use same_edge::ari::{Options, Prior, Skeleton};
 use same_edge::ati::SkinIndex;
 use same_edge::body::BodyModel;
-use same_edge::body::fit::{FitOptions, fit, fit_skin};
-use same_edge::mesh_io::{self, TriMesh, Units};
+use same_edge::body::fit::{FitOptions, fit_observation, fit_skin};
+use same_edge::mesh_io::{self, Units};
 use same_schemas::{
     AnatomyState, BodyObservation, Envelope, Landmark, Mat3, Mesh, OrganKey, Route, SCHEMA_VERSION,
-    SkinSurface, Transform, Validate, Vec3,
+    Transform, Vec3,
 };
 use serde::Serialize;
+
+use super::report::ReportHeader;
 
 /// Where the body comes from: an observation file or a skin mesh.
 #[derive(Debug, Clone, clap::Args)]
@@ -63,26 +65,20 @@ pub struct Instantiated {
 
 fn read_observation(path: &Path) -> anyhow::Result<BodyObservation> {
     let text = std::fs::read_to_string(path).with_context(|| format!("{}", path.display()))?;
-    let obs: BodyObservation = serde_json::from_str(&text)
-        .with_context(|| format!("{}: not an observation", path.display()))?;
-    obs.validate()
-        .with_context(|| format!("{}: invalid observation", path.display()))?;
-    Ok(obs)
+    serde_json::from_str(&text).with_context(|| format!("{}: not an observation", path.display()))
 }
 
-/// Fits the committed body model to `input` and instantiates the committed prior on the
-/// fitted rig (organ meshes included).
+/// Fits the committed body model to `input` (an observation through the one observation fit,
+/// [`fit_observation`]) and instantiates the committed prior on the fitted rig (organ meshes
+/// included).
 pub fn instantiate(input: &BodyInput) -> anyhow::Result<Instantiated> {
     let model = BodyModel::committed()?;
     let options = FitOptions::default();
     let (fitted, input_skin, synthetic) = match (&input.observation, &input.skin) {
         (Some(path), _) => {
             let obs = read_observation(path)?;
-            let skin = match &obs.skin {
-                Some(SkinSurface::Mesh { mesh }) => Some(TriMesh::from_schema(path, mesh)?),
-                _ => None,
-            };
-            let fitted = fit(&model, &obs.keypoints_3d, skin.as_ref(), &options)?;
+            let fitted = fit_observation(&model, &obs, &options)
+                .with_context(|| format!("{}: invalid observation", path.display()))?;
             (fitted, None, obs.synthetic)
         }
         (None, Some(path)) => {
@@ -170,11 +166,8 @@ struct BoneReport {
 
 #[derive(Debug, Serialize)]
 struct Report {
-    frame: &'static str,
-    units: &'static str,
-    synthetic: bool,
-    skin: SkinSource,
-    prior_sha256: String,
+    #[serde(flatten)]
+    header: ReportHeader,
     acs: Transform,
     organs: Vec<OrganReport>,
     bones: Vec<BoneReport>,
@@ -283,11 +276,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         }
     }
     let report = Report {
-        frame: "world",
-        units: "m",
-        synthetic: body.anatomy.synthetic,
-        skin: body.skin_source,
-        prior_sha256: body.prior.sha256().to_owned(),
+        header: ReportHeader::of(&body),
         acs: body.anatomy.acs,
         organs,
         bones,
@@ -295,15 +284,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
-        println!(
-            "anatomy ({}; frame world, metres; prior {})",
-            if report.synthetic {
-                "synthetic"
-            } else {
-                "input"
-            },
-            &report.prior_sha256[..12]
-        );
+        println!("anatomy ({})", report.header.context());
         for o in &report.organs {
             println!(
                 "  {:<20} centroid [{:+.3} {:+.3} {:+.3}]  extent [{:.3} {:.3} {:.3}]  sigma_pos [{:.3} {:.3} {:.3}]{}",

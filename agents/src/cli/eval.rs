@@ -29,6 +29,9 @@ pub enum EvalCommand {
     Csg(CsgArgs),
     /// Actionable target initialization, simulated on the ICRP phantoms and virtual subjects.
     Ati(super::eval_ati::AtiArgs),
+    /// Anatomical representation instantiation against the ICRP phantoms (leave-one-out)
+    /// and held-out virtual subjects, with the paper's four baselines.
+    Ari(super::eval_ari::AriArgs),
 }
 
 /// The systems `same eval csg` can run.
@@ -99,6 +102,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     match &args.command {
         EvalCommand::Csg(a) => run_csg(a),
         EvalCommand::Ati(a) => super::eval_ati::run(a),
+        EvalCommand::Ari(a) => super::eval_ari::run_ari(a),
     }
 }
 

@@ -10,21 +10,25 @@ mod demo;
 mod deploy;
 mod duration;
 mod eval;
+mod eval_ari;
 mod eval_ati;
 mod export;
 mod fit;
 pub mod ground;
 mod inspect;
 mod models;
+mod observe;
 mod probe;
 mod publish;
 mod record;
 mod recover;
 mod replay;
+mod report;
 mod robot;
 mod router;
 mod schema;
 mod synth;
+mod train;
 mod triage;
 mod watch;
 
@@ -84,6 +88,8 @@ pub enum Command {
     Fit(fit::Args),
     /// Render a synthetic RGB-D frame of the body model (observation, depth, RGB). Synthetic.
     Synth(synth::Args),
+    /// One RGB-D frame to a body observation: BlazePose landmarks in 3D and the skin mesh.
+    Observe(observe::Args),
     /// Body fit and ARI offline: organs (centroid, extent, landmarks, uncertainty) and bones.
     Anatomy(anatomy::Args),
     /// Body fit, ARI and ATI offline: probe candidates and poses for an organ's targets.
@@ -98,6 +104,8 @@ pub enum Command {
     Bench(bench::Args),
     /// Evaluate a stage against a labelled set (`same eval csg`).
     Eval(eval::Args),
+    /// Train a committed asset (`same train prior --cohort DIR`).
+    Train(train::Args),
 }
 
 /// Parses the command line, runs it, and maps errors to a non-zero exit code.
@@ -124,11 +132,13 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Recover(args) => return recover::run(args),
         Command::Fit(args) => return fit::run(args),
         Command::Synth(args) => return synth::run(args),
+        Command::Observe(args) => return observe::run(args),
         Command::Anatomy(args) => return anatomy::run(args),
         Command::Probe(args) => return probe::run(args),
         Command::Export(args) => return export::run(args),
         Command::Bench(args) => return bench::run(args),
         Command::Eval(args) => return eval::run(args),
+        Command::Train(args) => return train::run(args),
         _ => {}
     }
     let runtime = tokio::runtime::Builder::new_multi_thread()
@@ -156,10 +166,12 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             | Command::Export(_)
             | Command::Bench(_)
             | Command::Eval(_)
+            | Command::Train(_)
             | Command::Build(_)
             | Command::Deploy(_)
             | Command::Fit(_)
             | Command::Synth(_)
+            | Command::Observe(_)
             | Command::Ground(_) => {
                 unreachable!("handled above")
             }

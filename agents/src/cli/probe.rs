@@ -11,7 +11,8 @@ use same_schemas::{
 };
 use serde::Serialize;
 
-use super::anatomy::{BodyInput, SkinSource, instantiate};
+use super::anatomy::{BodyInput, instantiate};
+use super::report::ReportHeader;
 
 /// How the probe is initialized.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
@@ -124,14 +125,11 @@ impl From<&TargetInit> for TargetReport {
 
 #[derive(Debug, Serialize)]
 struct Report {
-    frame: &'static str,
-    units: &'static str,
-    synthetic: bool,
-    skin: SkinSource,
+    #[serde(flatten)]
+    header: ReportHeader,
     organ: same_schemas::OrganKey,
     task: TaskType,
     method: Method,
-    prior_sha256: String,
     bones: usize,
     targets: Vec<TargetReport>,
 }
@@ -185,14 +183,10 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         }
     };
     let report = Report {
-        frame: "world",
-        units: "m",
-        synthetic: body.anatomy.synthetic,
-        skin: body.skin_source,
+        header: ReportHeader::of(&body),
         organ: args.organ,
         task: args.task,
         method: args.method,
-        prior_sha256: body.prior.sha256().to_owned(),
         bones: body.anatomy.bones.len(),
         targets: targets.iter().map(TargetReport::from).collect(),
     };
@@ -200,10 +194,10 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
         println!(
-            "probe {} ({:?}; frame world, metres{})",
+            "probe {} ({:?}; {})",
             args.organ.as_str(),
             args.method,
-            if report.synthetic { "; synthetic" } else { "" }
+            report.header.context()
         );
         for t in &report.targets {
             println!(

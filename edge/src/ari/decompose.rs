@@ -141,6 +141,24 @@ pub fn icp(template: &[Point3<f64>], instance: &[Point3<f64>]) -> Result<(Rigid,
     Ok((rigid, rmse))
 }
 
+/// Instance points sampled for [`correspondences`] (an even stride over the vertices).
+pub const CORRESPONDENCE_POINTS: usize = 4 * ICP_POINTS;
+
+/// The point-distribution-model correspondence of `instance` to `template`: after rigid
+/// ICP, each template vertex is paired with the nearest of [`CORRESPONDENCE_POINTS`]
+/// instance vertices; one point per template vertex, in the instance's frame.
+pub fn correspondences(
+    template: &[Point3<f64>],
+    instance: &[Point3<f64>],
+) -> Result<Vec<Point3<f64>>, AriError> {
+    let (rigid, _) = icp(template, instance)?;
+    let s = subsample(instance, CORRESPONDENCE_POINTS);
+    Ok(template
+        .iter()
+        .map(|p| *nearest(&rigid.apply(p), &s))
+        .collect())
+}
+
 /// The template an organ is decomposed against, in the reference ACS (`V_temp^local`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct TemplateStats {
@@ -287,6 +305,18 @@ pub(crate) mod tests {
             d.log_scale
         );
         assert!((d.volume_ratio() - scale.product()).abs() < 1e-3);
+    }
+
+    #[test]
+    fn correspondences_of_a_moved_copy_are_the_moved_vertices() {
+        let template = lattice();
+        let r = Rotation3::from_euler_angles(0.03, -0.02, 0.05);
+        let shift = Vector3::new(0.004, -0.003, 0.002);
+        let instance: Vec<_> = template.iter().map(|p| r * p + shift).collect();
+        let pairs = correspondences(&template, &instance).unwrap();
+        for (p, q) in template.iter().zip(&pairs) {
+            assert!((r * p + shift - q).norm() < 1e-9);
+        }
     }
 
     #[test]

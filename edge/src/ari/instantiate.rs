@@ -284,6 +284,28 @@ impl Prior {
         Ok(self.model(organ)?.instantiate(skeleton, options))
     }
 
+    /// One organ placed with descriptors given by the caller instead of the regressors'
+    /// (`Δc`, ACS axes, metres; `ℓ`), with the prior's template, `R̄` and uncertainty: the
+    /// common placement of the ARI evaluation's baselines.
+    pub fn instantiate_organ_from(
+        &self,
+        skeleton: &Skeleton,
+        organ: OrganKey,
+        delta_c: Vector3<f64>,
+        log_scale: Vector3<f64>,
+        options: Options,
+    ) -> Result<OrganState, AriError> {
+        let m = self.model(organ)?;
+        let placed = Placement {
+            model: &m.model,
+            delta_c,
+            log_scale,
+            scale: log_scale.map(f64::exp),
+            acs: skeleton.acs(),
+        };
+        Ok(m.instantiate_placed(placed, options))
+    }
+
     /// Every organ of the prior for the skeleton (in `world`).
     pub fn instantiate(&self, skeleton: &Skeleton, options: Options) -> Vec<OrganState> {
         self.organs
@@ -332,7 +354,10 @@ impl Prior {
 
 impl OrganModel {
     fn instantiate(&self, skeleton: &Skeleton, options: Options) -> OrganState {
-        let placed = self.model.place(skeleton);
+        self.instantiate_placed(self.model.place(skeleton), options)
+    }
+
+    fn instantiate_placed(&self, placed: Placement<'_>, options: Options) -> OrganState {
         let centroid = placed.centroid();
         let mut landmarks = Vec::with_capacity(self.landmarks.len() + 1);
         landmarks.push(Landmark {

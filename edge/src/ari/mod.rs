@@ -22,13 +22,16 @@ pub mod canonical;
 pub mod cohort;
 pub mod decompose;
 pub mod error;
+pub mod eval;
 pub mod features;
 pub mod import;
 pub mod instantiate;
 pub mod prior;
+pub mod recipe;
 pub mod regress;
 pub mod skeleton;
 pub mod template;
+pub mod training;
 
 pub use error::AriError;
 pub use instantiate::{Instance, Options, Prior};

@@ -28,7 +28,7 @@ use super::bones::{BoneGroup, ShellParams};
 use super::cohort::{Subject, Surface};
 use super::decompose::{Decomposition, TemplateStats, centroid, decompose};
 use super::error::AriError;
-use super::features::{FEATURE_DIM, Features, JOINTS_PER_ORGAN, JointSubset};
+use super::features::{FEATURE_DIM, JOINTS_PER_ORGAN, JointSubset};
 use super::regress::{LinearModel, LinearModelRows, Method};
 use super::skeleton::{Joint, Skeleton};
 use super::template::{LANDMARKS, Template};
@@ -263,10 +263,152 @@ fn covariance(v: &[Vector3<f64>]) -> Matrix3<f64> {
     }) / (v.len() - 1) as f64
 }
 
-struct Sample<'s> {
-    subject: &'s Subject,
-    x: Features,
-    d: Decomposition,
+/// One subject's sample of a structure, as registered: everything the fit needs from it.
+/// Cached by `same train prior`, so every value is stored exactly (JSON round-trips `f64`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SampleRegistration {
+    pub subject: String,
+    /// The real subject behind it (its own id for a real subject).
+    pub real_subject: String,
+    pub synthetic: bool,
+    /// The whitelist joints in the cohort frame, [`Joint::ALL`] order, metres.
+    pub joints: [[f64; 3]; 6],
+    /// `Δc`, ACS axes, metres.
+    pub delta_c: [f64; 3],
+    /// `R_ik`, row-major.
+    pub rotation: [[f64; 3]; 3],
+    pub log_scale: [f64; 3],
+    /// RMSE of the rigid alignment, metres.
+    pub rmse: f64,
+}
+
+impl SampleRegistration {
+    fn new(subject: &Subject, skeleton: &Skeleton, d: &Decomposition) -> Self {
+        SampleRegistration {
+            subject: subject.id.clone(),
+            real_subject: subject.real_id().to_owned(),
+            synthetic: subject.is_synthetic(),
+            joints: (*skeleton.joints()).map(<[f64; 3]>::from),
+            delta_c: d.delta_c.into(),
+            rotation: rows(d.rotation.matrix()),
+            log_scale: d.log_scale.into(),
+            rmse: d.rmse,
+        }
+    }
+
+    /// The sample's skeleton (checked again; a cached file could have been edited).
+    pub fn skeleton(&self) -> Result<Skeleton, AriError> {
+        Skeleton::new(self.joints.map(Point3::from))
+    }
+
+    /// The decomposition `{Δc, R, ℓ}` and its RMSE.
+    pub fn decomposition(&self) -> Decomposition {
+        Decomposition {
+            delta_c: Vector3::from(self.delta_c),
+            rotation: Rotation3::from_matrix_unchecked(Matrix3::from_fn(|i, j| {
+                self.rotation[i][j]
+            })),
+            log_scale: Vector3::from(self.log_scale),
+            rmse: self.rmse,
+        }
+    }
+}
+
+/// The registration of one structure (an organ or a bone group): its template in the
+/// reference ACS and the decomposition of every subject that has it, in subject order.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StructureRegistration {
+    pub name: String,
+    /// `V_temp^local`, reference ACS, metres.
+    pub template_vertices: Vec<[f64; 3]>,
+    pub template_triangles: Vec<[u32; 3]>,
+    pub samples: Vec<SampleRegistration>,
+}
+
+impl StructureRegistration {
+    fn template_points(&self) -> Vec<Point3<f64>> {
+        self.template_vertices
+            .iter()
+            .map(|p| Point3::from(*p))
+            .collect()
+    }
+
+    /// The samples the IQR filter keeps (on the alignment RMSE and the volume ratio, with
+    /// at least [`IQR_MIN_SAMPLES`] samples), in order.
+    pub fn kept(&self) -> Vec<&SampleRegistration> {
+        let all: Vec<&SampleRegistration> = self.samples.iter().collect();
+        if all.len() < IQR_MIN_SAMPLES {
+            return all;
+        }
+        let d: Vec<Decomposition> = all.iter().map(|s| s.decomposition()).collect();
+        let rmse = iqr_keep(
+            &d.iter().map(|d| d.rmse).collect::<Vec<_>>(),
+            IQR_MULTIPLIER,
+        );
+        let volume = iqr_keep(
+            &d.iter()
+                .map(Decomposition::volume_ratio)
+                .collect::<Vec<_>>(),
+            IQR_MULTIPLIER,
+        );
+        all.into_iter()
+            .zip(rmse.iter().zip(&volume))
+            .filter(|(_, (a, b))| **a && **b)
+            .map(|(s, _)| s)
+            .collect()
+    }
+}
+
+/// A registered organ.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct OrganRegistration {
+    pub organ: OrganKey,
+    #[serde(flatten)]
+    pub structure: StructureRegistration,
+}
+
+/// A registered bone group: the fitted parametric template's parameters beside it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BoneRegistration {
+    pub shell: ShellParams,
+    #[serde(flatten)]
+    pub structure: StructureRegistration,
+}
+
+/// The keypoint-baseline samples of one organ: skeleton joints and the organ's vertex
+/// centroid, cohort frame, metres.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct KeypointSamples {
+    pub organ: OrganKey,
+    pub samples: Vec<([[f64; 3]; 6], [f64; 3])>,
+}
+
+/// The registration phase of training ([`register`]): templates, decompositions and
+/// keypoint samples. Everything after it ([`fit`]) is cheap, so a change of regression
+/// (method, penalty, features, outlier filter) refits from these in seconds.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Registrations {
+    pub reference: String,
+    /// The reference subject's joints in its cohort frame, [`Joint::ALL`] order, metres.
+    pub reference_joints: [[f64; 3]; 6],
+    pub organs: Vec<OrganRegistration>,
+    pub bones: Vec<BoneRegistration>,
+    pub keypoints: Vec<KeypointSamples>,
+}
+
+impl Registrations {
+    /// The reference skeleton.
+    pub fn reference_skeleton(&self) -> Result<Skeleton, AriError> {
+        Skeleton::new(self.reference_joints.map(Point3::from))
+    }
+
+    /// The registration of `organ`, if it was trained.
+    pub fn organ(&self, organ: OrganKey) -> Option<&StructureRegistration> {
+        self.organs
+            .iter()
+            .find(|o| o.organ == organ)
+            .map(|o| &o.structure)
+    }
 }
 
 /// The training error of structure `name`, keeping its message.
@@ -288,21 +430,19 @@ fn local_vertices(surface: &Surface, skeleton: &Skeleton) -> Vec<Point3<f64>> {
         .collect()
 }
 
-/// Decomposes, filters and regresses one structure. `surface` picks the structure's surface
-/// of a subject; `relative_to` (bones) is the reference's own decomposition, which every
-/// sample is expressed relative to (`Δc − Δc_ref`, `ℓ − ℓ_ref`, `R R_refᵀ`).
-fn fit_structure(
+/// Decomposes one structure of every subject that has it against `template`. `surface`
+/// picks the structure's surface of a subject; `relative_to` (bones) is the reference's own
+/// decomposition, which every sample is expressed relative to (`Δc − Δc_ref`,
+/// `ℓ − ℓ_ref`, `R R_refᵀ`).
+fn register_structure(
     name: &str,
     template: &Template,
-    reference_skeleton: &Skeleton,
     subjects: &[(&Subject, Skeleton)],
     surface: impl Fn(&Subject) -> Option<&Surface>,
     relative_to: Option<&Decomposition>,
-    method: Method,
-) -> Result<StructureFit, AriError> {
+) -> Result<StructureRegistration, AriError> {
     let context = in_context(name);
     let stats = TemplateStats::of(&template.vertices);
-    let joints = JointSubset::nearest(reference_skeleton, &stats.centroid);
     let mut samples = Vec::new();
     for (subject, skeleton) in subjects {
         let Some(surface) = surface(subject) else {
@@ -315,11 +455,7 @@ fn fit_structure(
             d.log_scale -= r.log_scale;
             d.rotation *= r.rotation.inverse();
         }
-        samples.push(Sample {
-            subject,
-            x: joints.features(skeleton),
-            d,
-        });
+        samples.push(SampleRegistration::new(subject, skeleton, &d));
     }
     if samples.is_empty() {
         return Err(context(AriError::Training {
@@ -327,40 +463,48 @@ fn fit_structure(
             message: "no subject has it".into(),
         }));
     }
-    let total = samples.len();
-    if samples.len() >= IQR_MIN_SAMPLES {
-        let rmse = iqr_keep(
-            &samples.iter().map(|s| s.d.rmse).collect::<Vec<_>>(),
-            IQR_MULTIPLIER,
-        );
-        let volume = iqr_keep(
-            &samples
-                .iter()
-                .map(|s| s.d.volume_ratio())
-                .collect::<Vec<_>>(),
-            IQR_MULTIPLIER,
-        );
-        let mut keep = rmse.iter().zip(&volume).map(|(a, b)| *a && *b);
-        samples.retain(|_| keep.next().unwrap_or(false));
+    Ok(StructureRegistration {
+        name: name.to_owned(),
+        template_vertices: template.vertices.iter().map(|p| [p.x, p.y, p.z]).collect(),
+        template_triangles: template.triangles.clone(),
+        samples,
+    })
+}
+
+/// Filters and regresses one registered structure.
+fn fit_structure(
+    registration: &StructureRegistration,
+    reference_skeleton: &Skeleton,
+    method: Method,
+) -> Result<StructureFit, AriError> {
+    let context = in_context(&registration.name);
+    let template = registration.template_points();
+    let stats = TemplateStats::of(&template);
+    let joints = JointSubset::nearest(reference_skeleton, &stats.centroid);
+    let kept = registration.kept();
+    let mut x = Vec::with_capacity(kept.len());
+    let mut d = Vec::with_capacity(kept.len());
+    for s in &kept {
+        x.push(joints.features(&s.skeleton()?));
+        d.push(s.decomposition());
     }
-    let x: Vec<Features> = samples.iter().map(|s| s.x).collect();
-    let dc: Vec<Vector3<f64>> = samples.iter().map(|s| s.d.delta_c).collect();
-    let ls: Vec<Vector3<f64>> = samples.iter().map(|s| s.d.log_scale).collect();
+    let dc: Vec<Vector3<f64>> = d.iter().map(|d| d.delta_c).collect();
+    let ls: Vec<Vector3<f64>> = d.iter().map(|d| d.log_scale).collect();
     let position = LinearModel::fit(&x, &dc, method).map_err(&context)?;
     let scale = LinearModel::fit(&x, &ls, method).map_err(&context)?;
     let residual = |m: &LinearModel, y: &[Vector3<f64>]| -> Vec<Vector3<f64>> {
         x.iter().zip(y).map(|(xi, yi)| yi - m.predict(xi)).collect()
     };
-    let mean_rotation = chordal_mean(&samples.iter().map(|s| s.d.rotation).collect::<Vec<_>>());
+    let mean_rotation = chordal_mean(&d.iter().map(|d| d.rotation).collect::<Vec<_>>());
     // A virtual subject counts toward the real subject it was made from.
-    let mut real: Vec<&str> = samples.iter().map(|s| s.subject.real_id()).collect();
+    let mut real: Vec<&str> = kept.iter().map(|s| s.real_subject.as_str()).collect();
     real.sort_unstable();
     real.dedup();
-    let virtual_subjects = samples.iter().filter(|s| s.subject.is_synthetic()).count();
+    let virtual_subjects = kept.iter().filter(|s| s.synthetic).count();
     Ok(StructureFit {
         joints,
-        template_vertices: template.vertices.iter().map(|p| [p.x, p.y, p.z]).collect(),
-        template_triangles: template.triangles.clone(),
+        template_vertices: registration.template_vertices.clone(),
+        template_triangles: registration.template_triangles.clone(),
         template_centroid: stats.centroid.into(),
         template_std: stats.std.into(),
         position: (&position).into(),
@@ -371,17 +515,16 @@ fn fit_structure(
         mean_rotation: rows(mean_rotation.matrix()),
         real_subjects: real.len() as u32,
         virtual_subjects: virtual_subjects as u32,
-        rejected: (total - samples.len()) as u32,
+        rejected: (registration.samples.len() - kept.len()) as u32,
     })
 }
 
-fn train_organ(
+fn register_organ(
     organ: OrganKey,
     reference: &Subject,
     reference_skeleton: &Skeleton,
     subjects: &[(&Subject, Skeleton)],
-    method: Method,
-) -> Result<OrganPrior, AriError> {
+) -> Result<OrganRegistration, AriError> {
     let reference_surface = reference
         .organs
         .get(&organ)
@@ -390,15 +533,29 @@ fn train_organ(
             message: format!("the reference `{}` lacks it", reference.id),
         })?;
     let template = Template::ellipsoid_of(&local_vertices(reference_surface, reference_skeleton));
-    let fit = fit_structure(
-        organ.as_str(),
-        &template,
-        reference_skeleton,
-        subjects,
-        |s| s.organs.get(&organ),
-        None,
-        method,
-    )?;
+    Ok(OrganRegistration {
+        organ,
+        structure: register_structure(
+            organ.as_str(),
+            &template,
+            subjects,
+            |s| s.organs.get(&organ),
+            None,
+        )?,
+    })
+}
+
+fn fit_organ(
+    registration: &OrganRegistration,
+    reference_skeleton: &Skeleton,
+    method: Method,
+) -> Result<OrganPrior, AriError> {
+    let fit = fit_structure(&registration.structure, reference_skeleton, method)?;
+    let template = Template {
+        vertices: registration.structure.template_points(),
+        triangles: Vec::new(),
+    };
+    let organ = registration.organ;
     let landmarks = LANDMARKS
         .iter()
         .filter(|r| r.organ == organ.as_str())
@@ -417,15 +574,14 @@ fn train_organ(
 }
 
 /// One bone group: the parametric template fitted on the reference subject
-/// ([`ShellParams::fit`]), then the same decomposition and regression as an organ, relative
-/// to the reference.
-fn train_bone(
+/// ([`ShellParams::fit`]), then the same decomposition as an organ, relative to the
+/// reference.
+fn register_bone(
     group: &BoneGroup,
     reference: &Subject,
     reference_skeleton: &Skeleton,
     subjects: &[(&Subject, Skeleton)],
-    method: Method,
-) -> Result<BonePrior, AriError> {
+) -> Result<BoneRegistration, AriError> {
     let context = in_context(group.bone);
     let reference_surface = reference
         .bones
@@ -449,26 +605,24 @@ fn train_bone(
     };
     let stats = TemplateStats::of(&template.vertices);
     let reference_d = decompose(&template.vertices, &stats, &local).map_err(&context)?;
-    let fit = fit_structure(
+    let structure = register_structure(
         group.bone,
         &template,
-        reference_skeleton,
         subjects,
         |s| s.bones.get(group.bone),
         Some(&reference_d),
-        method,
     )?;
-    Ok(BonePrior {
-        bone: group.bone.to_owned(),
-        shell,
-        fit,
-    })
+    Ok(BoneRegistration { shell, structure })
 }
 
-/// Trains the prior on `subjects` (real and virtual; those without a complete skeleton are
-/// skipped). Organs and bone groups that no usable subject has fail with
-/// [`AriError::Training`].
-pub fn train(subjects: &[Subject], config: &TrainConfig) -> Result<PriorAsset, AriError> {
+/// The registration phase of [`train`]: the templates on the reference subject, every
+/// subject's decompositions and the keypoint-baseline samples. Subjects without a complete
+/// skeleton are skipped. `progress` is told each structure's name before it is registered.
+pub fn register(
+    subjects: &[Subject],
+    config: &TrainConfig,
+    mut progress: impl FnMut(&str),
+) -> Result<Registrations, AriError> {
     let usable: Vec<(&Subject, Skeleton)> = subjects
         .iter()
         .filter_map(|s| s.skeleton.complete().ok().map(|k| (s, k)))
@@ -483,29 +637,78 @@ pub fn train(subjects: &[Subject], config: &TrainConfig) -> Result<PriorAsset, A
                 config.reference
             ),
         })?;
-    let organs = config
-        .organs
-        .iter()
-        .map(|&k| train_organ(k, reference, reference_skeleton, &usable, config.method))
-        .collect::<Result<Vec<_>, _>>()?;
-    let bones = config
-        .bones
-        .iter()
-        .map(|g| train_bone(g, reference, reference_skeleton, &usable, config.method))
-        .collect::<Result<Vec<_>, _>>()?;
-    let keypoint_baseline = config
+    let mut organs = Vec::with_capacity(config.organs.len());
+    for &k in &config.organs {
+        progress(k.as_str());
+        organs.push(register_organ(k, reference, reference_skeleton, &usable)?);
+    }
+    let mut bones = Vec::with_capacity(config.bones.len());
+    for g in &config.bones {
+        progress(g.bone);
+        bones.push(register_bone(g, reference, reference_skeleton, &usable)?);
+    }
+    let keypoints = config
         .baseline_organs
         .iter()
-        .map(|&organ| {
-            let samples: Vec<(Skeleton, Point3<f64>)> = usable
+        .map(|&organ| KeypointSamples {
+            organ,
+            samples: usable
                 .iter()
                 .filter_map(|(s, k)| {
-                    s.organs
-                        .get(&organ)
-                        .map(|surface| (*k, centroid(surface.vertices())))
+                    s.organs.get(&organ).map(|surface| {
+                        (
+                            (*k.joints()).map(<[f64; 3]>::from),
+                            centroid(surface.vertices()).into(),
+                        )
+                    })
                 })
-                .collect();
-            KeypointModel::fit(organ, &samples)
+                .collect(),
+        })
+        .collect();
+    Ok(Registrations {
+        reference: reference.id.clone(),
+        reference_joints: (*reference_skeleton.joints()).map(<[f64; 3]>::from),
+        organs,
+        bones,
+        keypoints,
+    })
+}
+
+/// The fit phase of [`train`]: regressors, residual variances, `Σ_Δc`, `R̄` and the keypoint
+/// baseline from `registrations`, with `config`'s method, seed and sources.
+pub fn fit(registrations: &Registrations, config: &TrainConfig) -> Result<PriorAsset, AriError> {
+    let reference_skeleton = registrations.reference_skeleton()?;
+    let organs = registrations
+        .organs
+        .iter()
+        .map(|o| fit_organ(o, &reference_skeleton, config.method))
+        .collect::<Result<Vec<_>, _>>()?;
+    let bones = registrations
+        .bones
+        .iter()
+        .map(|b| {
+            Ok(BonePrior {
+                bone: b.structure.name.clone(),
+                shell: b.shell.clone(),
+                fit: fit_structure(&b.structure, &reference_skeleton, config.method)?,
+            })
+        })
+        .collect::<Result<Vec<_>, AriError>>()?;
+    let keypoint_baseline = registrations
+        .keypoints
+        .iter()
+        .map(|k| {
+            let samples = k
+                .samples
+                .iter()
+                .map(|(joints, c)| {
+                    Ok((
+                        Skeleton::new((*joints).map(Point3::from))?,
+                        Point3::from(*c),
+                    ))
+                })
+                .collect::<Result<Vec<_>, AriError>>()?;
+            KeypointModel::fit(k.organ, &samples)
         })
         .collect::<Result<Vec<_>, _>>()?;
     let acs = reference_skeleton.acs();
@@ -519,7 +722,7 @@ pub fn train(subjects: &[Subject], config: &TrainConfig) -> Result<PriorAsset, A
         method: config.method,
         seed: config.seed,
         reference: ReferenceAcs {
-            subject: reference.id.clone(),
+            subject: registrations.reference.clone(),
             origin: acs.origin.into(),
             rows: rows(&acs.axes.matrix().transpose()),
         },
@@ -527,6 +730,13 @@ pub fn train(subjects: &[Subject], config: &TrainConfig) -> Result<PriorAsset, A
         bones,
         keypoint_baseline,
     })
+}
+
+/// Trains the prior on `subjects` (real and virtual; those without a complete skeleton are
+/// skipped): [`register`], then [`fit`]. Organs and bone groups that no usable subject has
+/// fail with [`AriError::Training`].
+pub fn train(subjects: &[Subject], config: &TrainConfig) -> Result<PriorAsset, AriError> {
+    fit(&register(subjects, config, |_| {})?, config)
 }
 
 #[cfg(test)]

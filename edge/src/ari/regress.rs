@@ -7,7 +7,7 @@
 //! values below `max(n, p) · 1e-12 · σ_max` count as zero); ridge solves the normal equations
 //! `(XᵀX + λI) Wᵀ = XᵀY` by Cholesky.
 
-use nalgebra::{DMatrix, SMatrix, Vector3};
+use nalgebra::{DMatrix, DVector, SMatrix, Vector3};
 use serde::{Deserialize, Serialize};
 
 use super::error::AriError;
@@ -116,6 +116,65 @@ impl LinearModel {
     }
 }
 
+/// A fitted `f(x) = W x + b` of any input and output size, ridge-fitted on centred data
+/// exactly as [`LinearModel::fit`]'s ridge (the intercept is not penalised). Used by the
+/// ARI evaluation's baselines, whose features are not `φ`. With no input features it is
+/// the mean of `y`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DynLinearModel {
+    /// `W`, outputs × inputs.
+    pub weights: DMatrix<f64>,
+    pub bias: DVector<f64>,
+}
+
+impl DynLinearModel {
+    /// Fits `y ≈ W x + b` with ridge penalty `lambda` (> 0) on paired samples of equal
+    /// sizes (at least one).
+    pub fn fit(x: &[DVector<f64>], y: &[DVector<f64>], lambda: f64) -> Result<Self, AriError> {
+        let err = |message: String| AriError::Training {
+            organ: String::new(),
+            message,
+        };
+        let n = x.len();
+        if n == 0 || n != y.len() {
+            return Err(err(format!(
+                "regression needs paired samples, got {n} and {}",
+                y.len()
+            )));
+        }
+        let (p, q) = (x[0].len(), y[0].len());
+        if x.iter().any(|v| v.len() != p) || y.iter().any(|v| v.len() != q) {
+            return Err(err("samples of different sizes".into()));
+        }
+        if !(lambda.is_finite() && lambda > 0.0) {
+            return Err(err(format!("ridge lambda must be > 0, got {lambda}")));
+        }
+        let x_mean = x.iter().fold(DVector::zeros(p), |a, v| a + v) / n as f64;
+        let y_mean = y.iter().fold(DVector::zeros(q), |a, v| a + v) / n as f64;
+        if p == 0 {
+            return Ok(DynLinearModel {
+                weights: DMatrix::zeros(q, 0),
+                bias: y_mean,
+            });
+        }
+        let xc = DMatrix::from_fn(n, p, |i, j| x[i][j] - x_mean[j]);
+        let yc = DMatrix::from_fn(n, q, |i, j| y[i][j] - y_mean[j]);
+        let xt = xc.transpose();
+        let gram = &xt * &xc + DMatrix::identity(p, p) * lambda;
+        let chol = gram
+            .cholesky()
+            .ok_or_else(|| err("ridge normal equations are not positive definite".into()))?;
+        let weights = chol.solve(&(xt * yc)).transpose();
+        let bias = &y_mean - &weights * &x_mean;
+        Ok(DynLinearModel { weights, bias })
+    }
+
+    /// `W x + b`.
+    pub fn predict(&self, x: &DVector<f64>) -> DVector<f64> {
+        &self.weights * x + &self.bias
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -152,6 +211,31 @@ mod tests {
         let x_mean = x.iter().sum::<Features>() / x.len() as f64;
         assert!((big.predict(&x_mean) - y_mean).norm() < 1e-9);
         assert!(LinearModel::fit(&x, &y, Method::Ridge { lambda: 0.0 }).is_err());
+    }
+
+    #[test]
+    fn dynamic_ridge_matches_the_fixed_ridge_and_reduces_to_the_mean() {
+        let (x, y, _) = exact_linear_data(30);
+        let fixed = LinearModel::fit(&x, &y, Method::Ridge { lambda: 1e-3 }).unwrap();
+        let dx: Vec<DVector<f64>> = x
+            .iter()
+            .map(|v| DVector::from_column_slice(v.as_slice()))
+            .collect();
+        let dy: Vec<DVector<f64>> = y
+            .iter()
+            .map(|v| DVector::from_column_slice(v.as_slice()))
+            .collect();
+        let dynamic = DynLinearModel::fit(&dx, &dy, 1e-3).unwrap();
+        for (xi, yi) in dx.iter().zip(&x) {
+            let a = dynamic.predict(xi);
+            let b = fixed.predict(yi);
+            assert!((a - DVector::from_column_slice(b.as_slice())).norm() < 1e-9);
+        }
+        let none: Vec<DVector<f64>> = (0..3).map(|_| DVector::zeros(0)).collect();
+        let mean = DynLinearModel::fit(&none, &dy[..3], 1e-3).unwrap();
+        let want = (&dy[0] + &dy[1] + &dy[2]) / 3.0;
+        assert!((mean.predict(&DVector::zeros(0)) - want).norm() < 1e-15);
+        assert!(DynLinearModel::fit(&dx, &dy, 0.0).is_err());
     }
 
     #[test]

@@ -11,6 +11,8 @@
 //! skin facing `a` the candidates fill the disc of radius `rho` about the seed.
 //!
 //! Because `q` is hit by a ray from `p_tar`, `r(q)` is exactly the reversed ray direction.
+//! A candidate lies within `rho` of the seed, hence within `h + rho` of `p_tar`: each ray's
+//! search is bounded there, which gives the same set as unbounded rays.
 
 use nalgebra::{Point3, Unit, Vector3};
 use same_schemas::AccessRoute;
@@ -90,11 +92,21 @@ pub fn candidate_set(
     let mut q = Vec::new();
     for seed in seeds {
         let half = cap_half_angle(seed.hit.distance_m, config);
-        for d in cap_directions(&seed.axis.direction, half, config.cap_samples()) {
-            let Some(hit) = skin.first_hit(p_tar, &d) else {
-                continue;
+        // A hit within `rho` of the seed is at most `depth + rho` from `p_tar`: a ray that
+        // meets no skin that near gives no candidate, so its search stops there.
+        let reach_m = seed.hit.distance_m + rho;
+        let directions = cap_directions(&seed.axis.direction, half, config.cap_samples());
+        for (i, d) in directions.iter().enumerate() {
+            // The first direction is the seed's own axis: its hit is the seed.
+            let hit = if i == 0 {
+                seed.hit
+            } else {
+                let Some(hit) = skin.first_hit_within(p_tar, d, reach_m) else {
+                    continue;
+                };
+                hit
             };
-            let ray = -d;
+            let ray = -*d;
             if (hit.point - seed.hit.point).norm() <= rho && hit.normal.dot(&ray) < 0.0 {
                 q.push(SkinCandidate {
                     contact: hit.point,

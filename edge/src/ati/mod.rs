@@ -15,7 +15,8 @@
 //! surface normal) and [`eval`] the simulated evaluation behind `same eval ati`.
 //!
 //! Geometry runs on parry3d BVHs built once per observation ([`SkinIndex`],
-//! [`SkeletonIndex`]) and shared by every target. Frames: everything is in `world` (the
+//! [`SkeletonIndex`]) and shared by every target, with closed-form `f64` leaf tests
+//! ([`distance`]). Frames: everything is in `world` (the
 //! skin's frame) unless named otherwise; metres and radians. The same inputs give
 //! bit-identical outputs.
 //!
@@ -32,6 +33,7 @@
 pub mod baseline;
 pub mod candidates;
 pub mod config;
+pub mod distance;
 pub mod error;
 pub mod eval;
 pub mod input;

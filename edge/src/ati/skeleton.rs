@@ -2,23 +2,24 @@
 //! built once per observation) and the clearance `d_skel` of a probe entry segment.
 
 use nalgebra::Point3;
-use parry3d::bounding_volume::{Aabb, BoundingVolume};
-use parry3d::math::Pose;
-use parry3d::query;
-use parry3d::shape::{Segment, TriMesh};
+use parry3d::bounding_volume::Aabb;
+use parry3d::partitioning::{Bvh, BvhBuildStrategy, BvhNode, TraversalAction};
 use same_schemas::geometry::expect_frame;
 use same_schemas::{BoneState, Frame, Validate};
 
+use super::distance::segment_triangle;
 use super::error::AtiError;
 use crate::convert::point_to_parry;
 
-/// The union of the bone surfaces of one observation in `world`, with its BVH.
+/// The union of the bone surfaces of one observation in `world`: a BVH over every bone
+/// triangle and the triangles' corners in `f64`, built once per observation.
 ///
 /// Bones are surfaces here: `d_skel` is the distance to the nearest bone triangle, so open
 /// bone meshes are fine.
 #[derive(Debug, Clone)]
 pub struct SkeletonIndex {
-    mesh: TriMesh,
+    bvh: Bvh,
+    triangles: Vec<[Point3<f64>; 3]>,
     bones: usize,
 }
 
@@ -26,7 +27,6 @@ impl SkeletonIndex {
     /// Merges the meshes of `bones` (frame `world`) into one BVH; `None` when no bone has a
     /// triangle (then `s_skel = 1` and `no_skeleton` is flagged).
     pub fn new(bones: &[BoneState]) -> Result<Option<Self>, AtiError> {
-        let mut vertices = Vec::new();
         let mut triangles = Vec::new();
         let mut count = 0;
         for bone in bones {
@@ -39,28 +39,25 @@ impl SkeletonIndex {
             if bone.mesh.triangles.is_empty() {
                 continue;
             }
-            let offset = u32::try_from(vertices.len()).map_err(|_| {
-                schema(same_schemas::ValidationError::new(
-                    same_schemas::Violation::TooMany {
-                        len: vertices.len(),
-                        max: u32::MAX as usize,
-                    },
-                ))
-            })?;
-            vertices.extend(bone.mesh.vertices.iter().map(|v| {
-                point_to_parry(&Point3::new(
-                    f64::from(v[0]),
-                    f64::from(v[1]),
-                    f64::from(v[2]),
-                ))
-            }));
-            triangles.extend(bone.mesh.triangles.iter().map(|t| t.map(|k| k + offset)));
+            let vertex = |k: u32| {
+                let v = bone.mesh.vertices[k as usize];
+                Point3::new(f64::from(v[0]), f64::from(v[1]), f64::from(v[2]))
+            };
+            triangles.extend(bone.mesh.triangles.iter().map(|t| t.map(vertex)));
             count += 1;
         }
-        // `TriMesh::new` fails only without triangles: then there is no skeleton.
-        Ok(TriMesh::new(vertices, triangles)
-            .ok()
-            .map(|mesh| SkeletonIndex { mesh, bones: count }))
+        if triangles.is_empty() {
+            return Ok(None);
+        }
+        let leaves = triangles.iter().enumerate().map(|(i, t)| {
+            let [a, b, c] = t.map(|p| point_to_parry(&p));
+            (i, Aabb::new(a.min(b).min(c), a.max(b).max(c)))
+        });
+        Ok(Some(SkeletonIndex {
+            bvh: Bvh::from_iter(BvhBuildStrategy::Binned, leaves),
+            triangles,
+            bones: count,
+        }))
     }
 
     /// The number of bones with a surface.
@@ -70,23 +67,75 @@ impl SkeletonIndex {
 
     /// The number of bone triangles.
     pub fn triangle_count(&self) -> usize {
-        self.mesh.num_triangles()
+        self.triangles.len()
     }
 
     /// `min(d_skel, cap_m)`: the distance, metres, from the segment `q -> p_tar` to the
-    /// nearest bone triangle, saturated at `cap_m` (the BVH rules out far segments first).
+    /// nearest bone triangle, saturated at `cap_m`.
+    ///
+    /// A depth-first BVH traversal keeps the best distance `d` found so far (starting at
+    /// `cap_m`) and prunes every node whose box, grown by `d`, the segment misses (the grown
+    /// box contains every point within `d` of the node); leaves get the exact `f64`
+    /// segment–triangle distance, and a crossing ends the search at zero.
     pub fn clearance_m(&self, q: &Point3<f64>, p_tar: &Point3<f64>, cap_m: f64) -> f64 {
-        let (a, b) = (point_to_parry(q), point_to_parry(p_tar));
-        let near = Aabb::new(a.min(b), a.max(b)).loosened(cap_m as f32);
-        if self.mesh.bvh().intersect_aabb(&near).next().is_none() {
-            return cap_m;
+        let slab = SegmentSlab::new(q, p_tar);
+        let mut best = cap_m;
+        self.bvh.traverse(|node: &BvhNode| {
+            // f32 boxes: grow by a little more than `best` so that rounding never prunes.
+            if !slab.meets(node, (best * (1.0 + 1e-6) + 1e-6) as f32) {
+                return TraversalAction::Prune;
+            }
+            if let Some(leaf) = node.leaf_data() {
+                let d = segment_triangle(q, p_tar, &self.triangles[leaf as usize]);
+                if d < best {
+                    best = d;
+                    if best <= 0.0 {
+                        return TraversalAction::EarlyExit;
+                    }
+                }
+            }
+            TraversalAction::Continue
+        });
+        best.max(0.0)
+    }
+}
+
+/// A segment `a + t (b − a)`, `t ∈ [0, 1]`, prepared for slab tests against boxes (`f32`,
+/// like parry's BVH).
+struct SegmentSlab {
+    origin: [f32; 3],
+    delta: [f32; 3],
+}
+
+impl SegmentSlab {
+    fn new(a: &Point3<f64>, b: &Point3<f64>) -> Self {
+        let d = b - a;
+        SegmentSlab {
+            origin: [a.x as f32, a.y as f32, a.z as f32],
+            delta: [d.x as f32, d.y as f32, d.z as f32],
         }
-        let segment = Segment::new(a, b);
-        match query::distance(&Pose::IDENTITY, &segment, &Pose::IDENTITY, &self.mesh) {
-            Ok(d) => f64::from(d.distance).min(cap_m),
-            // Segment/TriMesh distance is always supported; should parry ever refuse, count
-            // the path as blocked rather than as clear.
-            Err(_) => 0.0,
+    }
+
+    /// Whether the segment meets `node`'s box grown by `margin` on every side.
+    fn meets(&self, node: &BvhNode, margin: f32) -> bool {
+        let (mins, maxs) = (node.mins(), node.maxs());
+        let (mut t0, mut t1) = (0.0_f32, 1.0_f32);
+        for axis in 0..3 {
+            let (lo, hi) = (mins[axis] - margin, maxs[axis] + margin);
+            let (o, d) = (self.origin[axis], self.delta[axis]);
+            if d == 0.0 {
+                if o < lo || o > hi {
+                    return false;
+                }
+                continue;
+            }
+            let (ta, tb) = ((lo - o) / d, (hi - o) / d);
+            t0 = t0.max(ta.min(tb));
+            t1 = t1.min(ta.max(tb));
+            if t0 > t1 {
+                return false;
+            }
         }
+        true
     }
 }

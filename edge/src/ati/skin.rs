@@ -2,11 +2,12 @@
 //! by every target: first ray hits with outward normals, and point containment.
 
 use nalgebra::{Point3, Unit, Vector3};
-use parry3d::query::{PointQuery, Ray, RayCast};
+use parry3d::query::{PointQuery, Ray};
 use parry3d::shape::{TriMesh, TriMeshFlags};
 use same_schemas::geometry::expect_frame;
 use same_schemas::{Frame, Mesh, Validate};
 
+use super::distance::ray_triangle;
 use super::error::AtiError;
 use crate::convert::{point_to_parry, to_parry};
 
@@ -33,8 +34,9 @@ pub struct SkinHit {
 #[derive(Debug, Clone)]
 pub struct SkinIndex {
     mesh: TriMesh,
-    vertices: Vec<Point3<f64>>,
     triangles: Vec<[u32; 3]>,
+    /// The corners of every triangle, precomputed for the ray tests.
+    corners: Vec<[Point3<f64>; 3]>,
     face_normals: Vec<Unit<Vector3<f64>>>,
     vertex_normals: Vec<Vector3<f64>>,
     volume_m3: f64,
@@ -102,7 +104,11 @@ impl SkinIndex {
         .map_err(|_| AtiError::EmptySkin)?;
         Ok(SkinIndex {
             mesh,
-            vertices,
+            corners: skin
+                .triangles
+                .iter()
+                .map(|t| t.map(|k| vertices[k as usize]))
+                .collect(),
             triangles: skin.triangles.clone(),
             face_normals,
             vertex_normals,
@@ -122,29 +128,38 @@ impl SkinIndex {
 
     /// The first intersection of the ray `origin + lambda * direction`, `lambda >= 0`, with
     /// the skin, or `None` when the ray never meets it.
-    ///
-    /// The hit is refined in `f64` onto the plane of the triangle the BVH query found, so
-    /// that `point` lies on the skin to `f64` precision.
     pub fn first_hit(
         &self,
         origin: &Point3<f64>,
         direction: &Unit<Vector3<f64>>,
     ) -> Option<SkinHit> {
+        self.first_hit_within(origin, direction, f64::INFINITY)
+    }
+
+    /// The first intersection of the ray with the skin at `lambda <= max_m` (metres), or
+    /// `None` when there is none that near.
+    ///
+    /// parry's BVH orders the boxes (its SIMD slab test, best first); each leaf is the exact
+    /// `f64` Möller–Trumbore test of its triangle, so `point` lies on the skin to `f64`
+    /// precision.
+    pub fn first_hit_within(
+        &self,
+        origin: &Point3<f64>,
+        direction: &Unit<Vector3<f64>>,
+        max_m: f64,
+    ) -> Option<SkinHit> {
         let ray = Ray::new(point_to_parry(origin), to_parry(direction));
-        let hit = self
-            .mesh
-            .cast_local_ray_and_get_normal(&ray, f32::MAX, false)?;
-        let triangle = hit.subshape;
+        // A box bound a little beyond `max_m` (f32), the exact bound checked in f64 below.
+        let bound = (max_m * (1.0 + 1e-6) + 1e-6).min(f64::from(f32::MAX)) as f32;
+        let (triangle, _) = self.mesh.bvh().cast_ray(&ray, bound, |leaf, _| {
+            let corners = self.corners.get(leaf as usize)?;
+            ray_triangle(origin, direction, corners).map(|t| t as f32)
+        })?;
         let index = usize::try_from(triangle).ok()?;
-        let face = self.face_normals.get(index)?;
-        let [a, _, _] = self.corners(index);
-        let along = direction.dot(face);
-        let distance_m = if along.abs() > 1e-9 {
-            (a - origin).dot(face) / along
-        } else {
-            f64::from(hit.time_of_impact)
+        let distance_m = ray_triangle(origin, direction, self.corners.get(index)?)?;
+        if distance_m > max_m {
+            return None;
         }
-        .max(0.0);
         let point = origin + direction.into_inner() * distance_m;
         Some(SkinHit {
             point,
@@ -159,15 +174,11 @@ impl SkinIndex {
         self.mesh.contains_local_point(point_to_parry(p))
     }
 
-    fn corners(&self, triangle: usize) -> [Point3<f64>; 3] {
-        self.triangles[triangle].map(|k| self.vertices[k as usize])
-    }
-
     /// The outward normal at `p` on `triangle`: barycentric blend of the vertex normals,
     /// falling back to the face normal where the blend does not point outward.
     fn normal_at(&self, triangle: usize, p: &Point3<f64>) -> Unit<Vector3<f64>> {
         let face = self.face_normals[triangle];
-        let [a, b, c] = self.corners(triangle);
+        let [a, b, c] = self.corners[triangle];
         let weights = barycentric(&a, &b, &c, p);
         let blend: Vector3<f64> = self.triangles[triangle]
             .iter()

@@ -147,8 +147,18 @@ pub struct CohortManifest {
 impl CohortManifest {
     /// Reads `DIR/cohort.tsv`.
     pub fn read(dir: &Path) -> Result<Self, AriError> {
-        let path = dir.join("cohort.tsv");
-        let text = std::fs::read_to_string(&path).map_err(|e| AriError::io(&path, e))?;
+        Self::read_file(&dir.join("cohort.tsv"), dir)
+    }
+
+    /// Reads the manifest `path`, whose relative paths are relative to `dir`.
+    pub fn read_file(path: &Path, dir: &Path) -> Result<Self, AriError> {
+        let text = std::fs::read_to_string(path).map_err(|e| AriError::io(path, e))?;
+        Self::parse(&text, path, dir)
+    }
+
+    /// Parses manifest text (`path` names it in errors; relative paths are relative to `dir`).
+    pub fn parse(text: &str, path: &Path, dir: &Path) -> Result<Self, AriError> {
+        let path = path.to_owned();
         let err = |message: String| AriError::Cohort {
             path: path.clone(),
             message,

@@ -1,0 +1,87 @@
+//! `same eval ari`: the ARI evaluation (`same_edge::ari::eval`) on the ICRP 110 phantoms
+//! (leave-one-subject-out) and their held-out virtual subjects; writes `docs/results/ari.md`.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::Context as _;
+use same_edge::ari::eval::report::{self, DocumentMeta};
+use same_edge::ari::eval::{Protocol, run};
+use same_edge::ari::instantiate::PRIOR_V2_MANIFEST;
+use same_edge::ari::prior::sha256_hex;
+use same_edge::ari::recipe;
+use same_edge::ati::eval::cohort;
+
+/// Options of `same eval ari`.
+#[derive(Debug, clap::Args)]
+pub struct AriArgs {
+    /// The anatomy data folder (with `icrp110/`).
+    #[arg(long, default_value = "../shared/data/anatomy")]
+    pub data: PathBuf,
+    /// Virtual subjects per real subject.
+    #[arg(long = "virtual", default_value_t = recipe::VIRTUAL_PER_SUBJECT)]
+    pub virtual_per_subject: usize,
+    /// Virtual subjects of each real one that train the virtual-split prior (the rest are
+    /// held out).
+    #[arg(long, default_value_t = 16)]
+    pub virtual_training: usize,
+    /// Seed of the virtual population.
+    #[arg(long, default_value_t = recipe::POPULATION_SEED)]
+    pub seed: u64,
+    /// Write the Markdown report to this file.
+    #[arg(long)]
+    pub report: Option<PathBuf>,
+}
+
+/// Runs `same eval ari`.
+pub fn run_ari(args: &AriArgs) -> anyhow::Result<ExitCode> {
+    anyhow::ensure!(
+        args.virtual_training < args.virtual_per_subject,
+        "--virtual-training must be below --virtual, so that some virtual subjects are held out"
+    );
+    let start = Instant::now();
+    let protocol = Protocol {
+        virtual_per_subject: args.virtual_per_subject,
+        virtual_training: args.virtual_training,
+        seed: args.seed,
+        ..Protocol::default()
+    };
+    let icrp = args.data.join("icrp110");
+    eprintln!("importing {} (ICRP AM, AF)", icrp.display());
+    let t = Instant::now();
+    let reals = cohort::load_icrp(&icrp)?;
+    let import_s = t.elapsed().as_secs_f64();
+    let out = run(&reals, &protocol, |step| eprintln!("{step}"))?;
+    let total_s = start.elapsed().as_secs_f64();
+
+    let mut data = Vec::new();
+    for name in ["AM.nii.gz", "AF.nii.gz", "labels.tsv"] {
+        let p = icrp.join(name);
+        let bytes = std::fs::read(&p).with_context(|| format!("{}", p.display()))?;
+        data.push((format!("icrp110/{name}"), sha256_hex(&bytes)));
+    }
+    let manifest: serde_json::Value = serde_json::from_str(PRIOR_V2_MANIFEST)?;
+    let meta = DocumentMeta {
+        command: format!(
+            "same eval ari --virtual {} --virtual-training {} --seed {}{}",
+            args.virtual_per_subject,
+            args.virtual_training,
+            args.seed,
+            args.report
+                .as_ref()
+                .map(|p| format!(" --report {}", p.display()))
+                .unwrap_or_default()
+        ),
+        data,
+        committed_prior_sha256: manifest["sha256"].as_str().unwrap_or("?").to_owned(),
+        import_s,
+        total_s,
+    };
+    let md = report::document(&out, &meta);
+    print!("{md}");
+    if let Some(path) = &args.report {
+        std::fs::write(path, &md).with_context(|| format!("writing {}", path.display()))?;
+    }
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,316 @@
+//! The markdown of `docs/results/ari.md`: the paper's ARI table per split, its organ-wise
+//! supplementary table, the organ-wise comparison of the methods and liver inclusion.
+
+use std::fmt::Write as _;
+
+use same_schemas::OrganKey;
+
+use super::baselines::Method;
+use super::{AriEvalRun, OrganRecord, Split};
+pub use crate::ati::eval::report::DocumentMeta;
+use crate::ati::eval::report::Rate;
+
+/// Means over a set of case-organ pairs.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Summary {
+    pub n: usize,
+    /// Millimetres.
+    pub centroid_mm: f64,
+    pub axis_mm: [f64; 3],
+    /// Percent.
+    pub scale_pct: f64,
+    pub iou: f64,
+}
+
+impl Summary {
+    pub fn of<'a>(records: impl IntoIterator<Item = &'a OrganRecord>) -> Self {
+        let mut s = Summary::default();
+        for r in records {
+            s.n += 1;
+            s.centroid_mm += 1e3 * r.score.centroid_error_m;
+            for a in 0..3 {
+                s.axis_mm[a] += 1e3 * r.score.axis_error_m[a];
+            }
+            s.scale_pct += 100.0 * r.score.scale_error;
+            s.iou += r.score.support_iou;
+        }
+        if s.n > 0 {
+            let n = s.n as f64;
+            s.centroid_mm /= n;
+            s.axis_mm = s.axis_mm.map(|x| x / n);
+            s.scale_pct /= n;
+            s.iou /= n;
+        }
+        s
+    }
+
+    /// `| 22.55 | 9.02 | 9.23 | 15.09 | 16.10 | 0.391 |` cells (without the leading bar).
+    fn cells(&self) -> String {
+        if self.n == 0 {
+            return "— | — | — | — | — | — |".into();
+        }
+        format!(
+            "{:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.3} |",
+            self.centroid_mm,
+            self.axis_mm[0],
+            self.axis_mm[1],
+            self.axis_mm[2],
+            self.scale_pct,
+            self.iou
+        )
+    }
+}
+
+fn select(
+    records: &[OrganRecord],
+    split: Split,
+    method: Method,
+    organ: Option<OrganKey>,
+) -> impl Iterator<Item = &OrganRecord> {
+    records.iter().filter(move |r| {
+        r.split == split && r.method == method && organ.is_none_or(|o| r.organ == o)
+    })
+}
+
+fn organs(records: &[OrganRecord], split: Split) -> Vec<OrganKey> {
+    let mut o: Vec<OrganKey> = Vec::new();
+    for r in records.iter().filter(|r| r.split == split) {
+        if !o.contains(&r.organ) {
+            o.push(r.organ);
+        }
+    }
+    o
+}
+
+fn subjects(records: &[OrganRecord], split: Split) -> usize {
+    let mut s: Vec<&str> = records
+        .iter()
+        .filter(|r| r.split == split)
+        .map(|r| r.subject.as_str())
+        .collect();
+    s.sort_unstable();
+    s.dedup();
+    s.len()
+}
+
+fn methods(split: Split) -> Vec<Method> {
+    let mut m = Method::COMPARED.to_vec();
+    if split == Split::VirtualHeldOut {
+        m.push(Method::Oracle);
+    }
+    m
+}
+
+fn split_title(split: Split) -> &'static str {
+    match split {
+        Split::LeaveOneOut => "real subjects, leave-one-subject-out",
+        Split::VirtualHeldOut => "held-out virtual subjects (**synthetic**)",
+    }
+}
+
+/// The liver inclusion rate of `method` in `split`.
+pub fn inclusion(records: &[OrganRecord], split: Split, method: Method) -> Rate {
+    let mut rate = Rate::default();
+    for r in select(records, split, method, None).filter(|r| r.targets > 0) {
+        rate.hits += r.included;
+        rate.n += r.targets;
+    }
+    rate
+}
+
+const HEADER: &str =
+    "| centroid err. (mm) | x (mm) | y (mm) | z (mm) | scale err. (%) | support IoU |";
+const RULE: &str = "|---|---|---|---|---|---|";
+
+/// The results tables in markdown.
+pub fn tables(run: &AriEvalRun) -> String {
+    let mut md = String::new();
+    let splits = [Split::LeaveOneOut, Split::VirtualHeldOut];
+    for (i, split) in splits.iter().enumerate() {
+        let _ = writeln!(
+            md,
+            "### Table {}. ARI, {} — {} subjects, mean over case-organ pairs\n",
+            i + 1,
+            split_title(*split),
+            subjects(&run.records, *split)
+        );
+        let _ = writeln!(md, "| method | N pairs {HEADER}\n|---|---{RULE}");
+        for m in methods(*split) {
+            let s = Summary::of(select(&run.records, *split, m, None));
+            let _ = writeln!(md, "| {} | {} | {}", m.label(), s.n, s.cells());
+        }
+        md.push('\n');
+    }
+    for (i, split) in splits.iter().enumerate() {
+        let _ = writeln!(
+            md,
+            "### Table S{}. Organ-wise SAMe, {} (N = subjects)\n",
+            i + 1,
+            split_title(*split)
+        );
+        let _ = writeln!(md, "| organ | N {HEADER}\n|---|---{RULE}");
+        for organ in organs(&run.records, *split) {
+            let s = Summary::of(select(&run.records, *split, Method::Same, Some(organ)));
+            let _ = writeln!(md, "| {} | {} | {}", organ.as_str(), s.n, s.cells());
+        }
+        md.push('\n');
+    }
+    for (i, split) in splits.iter().enumerate() {
+        let list = methods(*split);
+        let _ = writeln!(
+            md,
+            "### Table {}. Centroid error (mm) by organ and method, {}\n",
+            i + 3,
+            split_title(*split)
+        );
+        let _ = writeln!(
+            md,
+            "| organ | N | {} |\n|---|---|{}",
+            list.iter()
+                .map(|m| m.label())
+                .collect::<Vec<_>>()
+                .join(" | "),
+            "---|".repeat(list.len())
+        );
+        for organ in organs(&run.records, *split) {
+            let n = Summary::of(select(&run.records, *split, Method::Same, Some(organ))).n;
+            let cells: Vec<String> = list
+                .iter()
+                .map(|m| {
+                    let s = Summary::of(select(&run.records, *split, *m, Some(organ)));
+                    if s.n == 0 {
+                        "—".into()
+                    } else {
+                        format!("{:.1}", s.centroid_mm)
+                    }
+                })
+                .collect();
+            let _ = writeln!(md, "| {} | {n} | {} |", organ.as_str(), cells.join(" | "));
+        }
+        md.push('\n');
+    }
+    let _ = writeln!(
+        md,
+        "### Table 5. Liver target-in-organ inclusion at {:.0} mm (%, Wilson 95 % CI; targets: the centroid and 3 landmarks per subject)\n",
+        1e3 * run.protocol.inclusion_tolerance_m
+    );
+    let _ = writeln!(
+        md,
+        "| method | {} | {} |\n|---|---|---|",
+        split_title(Split::LeaveOneOut),
+        split_title(Split::VirtualHeldOut)
+    );
+    for m in methods(Split::VirtualHeldOut) {
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} |",
+            m.label(),
+            inclusion(&run.records, Split::LeaveOneOut, m).cell(),
+            inclusion(&run.records, Split::VirtualHeldOut, m).cell()
+        );
+    }
+    md
+}
+
+/// The whole `docs/results/ari.md`.
+pub fn document(run: &AriEvalRun, meta: &DocumentMeta) -> String {
+    let mut md = String::new();
+    let _ = writeln!(
+        md,
+        "# ARI evaluation\n\nProduced by `{}` (every number below comes from that command). \
+         Rows and columns marked *virtual* are **synthetic** subjects.\n",
+        meta.command
+    );
+    let _ = writeln!(md, "## Inputs and assets\n");
+    for (file, sha) in &meta.data {
+        let _ = writeln!(md, "* Data `{file}`: sha256 `{sha}`.");
+    }
+    let _ = writeln!(
+        md,
+        "* ICRP, 2009. Adult Reference Computational Phantoms. ICRP Publication 110. Ann. ICRP 39 (2)."
+    );
+    let _ = writeln!(
+        md,
+        "* Committed prior `ari_prior_v2.json` sha256 `{}` (not scored: it has seen every subject; each fold trains its own prior with the committed recipe, `edge/src/ari/recipe.rs`).",
+        meta.committed_prior_sha256
+    );
+    for p in &run.priors {
+        let _ = writeln!(
+            md,
+            "* Prior for {}: sha256 `{}`, reference `{}`, {} training subjects, trained in {:.1} s.",
+            p.label,
+            p.sha256,
+            p.reference,
+            p.training_subjects,
+            p.train_time.as_secs_f64()
+        );
+    }
+    let pr = &run.protocol;
+    let _ = writeln!(
+        md,
+        "* Protocol (fixed before any result; `edge/src/ari/eval/mod.rs`): virtual population {} per real subject, seed {}; `v0..v{}` of each train the virtual-split prior, the other {} of each are held out (synthetic); ridge λ = {} for the prior and the regression baselines; true joints, no body-fit noise; inclusion tolerance {:.0} mm.",
+        pr.virtual_per_subject,
+        pr.seed,
+        pr.virtual_training.saturating_sub(1),
+        pr.virtual_per_subject.saturating_sub(pr.virtual_training),
+        pr.lambda,
+        1e3 * pr.inclusion_tolerance_m
+    );
+    let _ = write!(md, "* Timings: import {:.1} s", meta.import_s);
+    for (label, d) in &run.timings {
+        let _ = write!(md, "; {label} {:.1} s", d.as_secs_f64());
+    }
+    let _ = writeln!(
+        md,
+        "; total {:.1} s (dev profile, shared 2-core machine).",
+        meta.total_s
+    );
+    if !run.skipped.is_empty() {
+        let _ = writeln!(md, "* Skipped: {}.", run.skipped.join("; "));
+    }
+    let _ = writeln!(md, "\n## Results\n");
+    md.push_str(&tables(run));
+    md.push_str(NOTES);
+    md
+}
+
+/// How to read the tables (no numbers: those come from the run).
+const NOTES: &str = "
+## Methods and metrics
+
+All methods place the organ in the test subject's ACS (hips and shoulders, x left,
+y superior, z anterior) and are fitted on the samples the fold's prior keeps; they differ
+in what the organ's centroid displacement and log-scales are conditioned on
+(`edge/src/ari/eval/baselines.rs`):
+
+* **SAMe**: the prior's ridge regressors on `φ` of the organ's own 3 joints.
+* **Template mean**: the training mean (no personalization).
+* **PCA subspace**: the mean surface of a point-distribution model of the organ (template
+  vertices' ICP correspondences on the training organs, in the ACS); with no subject
+  observation its mode coefficients are zero.
+* **Global body-shape-only**: ridge on the skin's bounding-box extents (3 numbers).
+* **Skin-only conditioning**: ridge on the skin's breadth and depth at 7 heights of the trunk
+  (14 numbers).
+* **Generator oracle** (virtual split only): the real organ carried by the virtual subject's
+  body warp, without the organ's own shift and scale draw: the conditional mean of the
+  generator given the skeleton, the floor of any skeleton-conditioned prior there.
+
+Centroid error: Euclidean, to the vertex centroid of the true surface; per-axis: absolute,
+in the subject's ACS axes. Scale error: mean over the ACS axes of the relative error of the
+bounding-box extent. Support IoU: IoU of the two ACS-aligned bounding boxes. Inclusion: a
+target counts when it is inside the true liver (label volume) or within the tolerance of
+its surface (nearest surface vertex).
+
+## Reading the tables
+
+* Layout follows the paper's ARI table and its organ-wise supplementary table, but the
+  subjects are the two ICRP phantoms (and virtual subjects warped from them), not 35
+  Quadra-HC cases: the real rows have N = 2 per organ, and each leave-one-out prior is
+  trained on **one** real subject and its virtual subjects, so its regressors can only
+  learn the virtual population's body-scale relations. Real figures are anecdotal.
+* The lungs are the two organ keys `lung_left` and `lung_right` (the paper's one \"lung\").
+  The ICRP phantoms label no separate aorta or inferior vena cava, so those rows are absent.
+* Virtual rows are **synthetic**: the held-out virtual subjects share their real subject
+  with the training set, so they measure how well each method recovers the generator's
+  body-scale relation, bounded below by the oracle row.
+";

@@ -1,0 +1,176 @@
+//! The training recipe of the committed prior, shared by `same train prior`, the ARI
+//! evaluation and the asset's regeneration test, so that all three train the same way.
+//!
+//! * Organs: the paper's 11 ARI structures ([`PAPER_ORGANS`]; its "lung" is both lungs),
+//!   kept when at least one subject with a complete skeleton has them.
+//! * Bone groups: [`BONE_GROUPS`], kept when the reference subject has them.
+//! * Virtual population: [`VIRTUAL_PER_SUBJECT`] per real subject with a complete skeleton,
+//!   seed [`POPULATION_SEED`].
+//! * Regression: ridge with [`RIDGE_LAMBDA`]. OLS on the near-collinear features of a
+//!   two-subject population extrapolates wildly on a body-model rig; a small penalty keeps
+//!   the regressors bounded.
+//! * Reference: the first subject of the cohort with a complete skeleton (ICRP AM for the
+//!   shipped phantoms).
+
+use same_schemas::vocab::{LabelSource, OrganKey, organ_for_label};
+
+use super::bones::{BONE_GROUPS, BoneGroup};
+use super::cohort::{Subject, virtual_population};
+use super::error::AriError;
+use super::prior::TrainConfig;
+use super::regress::Method;
+
+/// The seed of the virtual population.
+pub const POPULATION_SEED: u64 = 20_240_110;
+/// Virtual subjects per real subject.
+pub const VIRTUAL_PER_SUBJECT: usize = 24;
+/// The ridge penalty (on `‖W‖_F²`, features in metres).
+pub const RIDGE_LAMBDA: f64 = 1e-3;
+/// The paper's 11 ARI structures, as `paper` labels of `schemas/data/label_map.tsv`.
+pub const PAPER_ORGANS: [&str; 11] = [
+    "aorta",
+    "bladder",
+    "heart",
+    "left kidney",
+    "right kidney",
+    "liver",
+    "lung",
+    "pancreas",
+    "spleen",
+    "thyroid",
+    "inferior vena cava",
+];
+/// The organs ATI's keypoint baseline is calibrated for.
+pub const KEYPOINT_BASELINE_ORGANS: [&str; 3] = ["liver", "kidney_right", "kidney_left"];
+
+/// The organ keys of [`PAPER_ORGANS`], in that order, each once.
+pub fn paper_organs() -> Vec<OrganKey> {
+    let mut organs: Vec<OrganKey> = Vec::new();
+    for label in PAPER_ORGANS {
+        for k in organ_for_label(LabelSource::Paper, label) {
+            if !organs.contains(&k) {
+                organs.push(k);
+            }
+        }
+    }
+    organs
+}
+
+/// The first subject with a complete skeleton.
+pub fn default_reference(subjects: &[Subject]) -> Option<&str> {
+    subjects
+        .iter()
+        .find(|s| s.skeleton.complete().is_ok())
+        .map(|s| s.id.as_str())
+}
+
+/// The real subjects followed by `per_subject` virtual subjects of each real one with a
+/// complete skeleton (the others cannot be carried onto sampled skeletons).
+pub fn with_virtual_population(
+    real: &[Subject],
+    per_subject: usize,
+    seed: u64,
+) -> Result<Vec<Subject>, AriError> {
+    let mut subjects = real.to_vec();
+    for s in real {
+        if s.skeleton.complete().is_ok() {
+            subjects.extend(virtual_population::generate(s, per_subject, seed)?);
+        }
+    }
+    Ok(subjects)
+}
+
+/// What [`config`] left out, and why (for the log).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Omitted {
+    pub organs: Vec<OrganKey>,
+    pub bones: Vec<&'static str>,
+}
+
+/// The recipe's [`TrainConfig`] for `subjects` (real and virtual) with `reference`:
+/// organs some usable subject has, bone groups the reference has.
+pub fn config(
+    subjects: &[Subject],
+    reference: &str,
+    method: Method,
+    seed: Option<u64>,
+    sources: Vec<String>,
+) -> (TrainConfig, Omitted) {
+    let usable: Vec<&Subject> = subjects
+        .iter()
+        .filter(|s| s.skeleton.complete().is_ok())
+        .collect();
+    let trainable = |k: &OrganKey| usable.iter().any(|s| s.organs.contains_key(k));
+    let mut omitted = Omitted::default();
+    let organs: Vec<OrganKey> = paper_organs()
+        .into_iter()
+        .filter(|k| {
+            let ok = trainable(k);
+            if !ok {
+                omitted.organs.push(*k);
+            }
+            ok
+        })
+        .collect();
+    let reference_subject = usable.iter().find(|s| s.id == reference);
+    let bones: Vec<BoneGroup> = BONE_GROUPS
+        .iter()
+        .filter(|g| {
+            let ok = reference_subject.is_some_and(|s| s.bones.contains_key(g.bone));
+            if !ok {
+                omitted.bones.push(g.bone);
+            }
+            ok
+        })
+        .copied()
+        .collect();
+    let baseline_organs = KEYPOINT_BASELINE_ORGANS
+        .iter()
+        .filter_map(|k| OrganKey::new(k))
+        .filter(|k| trainable(k))
+        .collect();
+    (
+        TrainConfig {
+            reference: reference.to_owned(),
+            organs,
+            method,
+            seed,
+            sources,
+            bones,
+            baseline_organs,
+        },
+        omitted,
+    )
+}
+
+/// The recipe's regression.
+pub fn method() -> Method {
+    Method::Ridge {
+        lambda: RIDGE_LAMBDA,
+    }
+}
+
+/// The source line that describes a virtual population.
+pub fn population_source(per_subject: usize, seed: u64) -> String {
+    format!("virtual population: {per_subject} per real subject, seed {seed}")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn paper_organs_are_the_eleven_structures_with_both_lungs() {
+        let keys: Vec<&str> = paper_organs().iter().map(|k| k.as_str()).collect();
+        assert_eq!(keys.len(), 12, "{keys:?}");
+        for k in [
+            "aorta",
+            "lung_left",
+            "lung_right",
+            "inferior_vena_cava",
+            "liver",
+        ] {
+            assert!(keys.contains(&k), "{k} in {keys:?}");
+        }
+    }
+}
