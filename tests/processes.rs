@@ -180,17 +180,58 @@ async fn triage_gets_a_probe_initialization_that_the_robot_executes() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_restarted_cloud_agent_serves_the_next_complaint() {
     let net = Net::up();
-    let _edge = spawn(&net.args(&["edge", "--site", "site-r", "--bed", "bed-1"]));
+    let edge_args = [
+        "edge",
+        "--site",
+        "site-r",
+        "--bed",
+        "bed-1",
+        "--agent-id",
+        "edge-r",
+    ];
+    let _edge = spawn(&net.args(&edge_args));
     let cloud_args = net.args(&["cloud", "--method", "lexical", "--agent-id", "cloud-r"]);
     let cloud = spawn(&cloud_args);
     let bus = net.client().await;
     wait_for(&bus, AgentRole::Edge, true).await;
     wait_for(&bus, AgentRole::Cloud, true).await;
+    let edge_sees_cloud = |alive: bool| {
+        let bus = bus.clone();
+        async move {
+            let edge = AgentId::new("edge-r").expect("id");
+            let deadline = tokio::time::Instant::now() + Duration::from_secs(30);
+            while tokio::time::Instant::now() < deadline {
+                let status = bus
+                    .status(AgentRole::Edge, &edge, Duration::from_secs(2))
+                    .await;
+                if let Ok(Some(s)) = status
+                    && s.cloud_present == Some(alive)
+                    && s.warnings.iter().any(|w| w.contains("cloud agent")) != alive
+                {
+                    return true;
+                }
+                tokio::time::sleep(Duration::from_millis(100)).await;
+            }
+            false
+        }
+    };
+    assert!(
+        edge_sees_cloud(true).await,
+        "the edge's status shows the cloud agent"
+    );
     drop(cloud);
-    // The liveliness token goes with the process.
+    // The liveliness token goes with the process, and the edge agent notices.
     wait_for(&bus, AgentRole::Cloud, false).await;
+    assert!(
+        edge_sees_cloud(false).await,
+        "the edge's status warns that no cloud agent is alive"
+    );
     let _cloud = spawn(&cloud_args);
     wait_for(&bus, AgentRole::Cloud, true).await;
+    assert!(
+        edge_sees_cloud(true).await,
+        "the edge sees the restarted cloud agent"
+    );
     tokio::time::sleep(Duration::from_millis(500)).await;
 
     let r = route("site-r", "bed-1", "s-restart");
@@ -247,10 +288,10 @@ async fn a_robot_that_starts_late_gets_the_latest_state() {
 
 /// 200 complaints at once across 20 beds, against a cloud agent with a 4-deep queue: every
 /// complaint gets a probe initialization or an explicit refusal (busy, or a stage error),
-/// none is lost, and the cloud agent's memory stays bounded.
+/// none is lost, and the cloud agent's memory stays bounded. (Pipeline messages are put with
+/// `CongestionControl::Block`, `runtime::qos`: with Zenoh's default `Drop`, part of such a
+/// burst used to vanish in the router's queues.)
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-#[ignore = "intermittent: in some runs part of the burst is never answered (open bug, issue 8); \
-            run with `cargo test --test processes -- --ignored flood`"]
 async fn a_flood_of_complaints_is_answered_or_refused_never_lost() {
     const BEDS: usize = 20;
     const PER_BED: usize = 10;

@@ -195,3 +195,72 @@ async fn liveliness_tracks_agents() {
         "recorder gone"
     );
 }
+
+/// A subscriber whose reader stops reading drops what its bounded queue cannot hold and
+/// reports each drop as a `busy` error about that message; the session is not blocked, so
+/// another subscriber on it keeps receiving, and nothing is lost silently.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_stalled_subscriber_reports_what_it_drops_and_blocks_nothing() {
+    use same_agents::runtime::bus::SUBSCRIBER_QUEUE;
+    let port = free_port();
+    let tx = open(Mode::Peer, &[], &[endpoint(port)]).await;
+    let rx = open(Mode::Peer, &[endpoint(port)], &[]).await;
+    let complaints = KeyFilter::kind(MessageKind::Complaint);
+    // Never read: its queue fills.
+    let stalled = rx
+        .subscribe::<same_schemas::Complaint>(&complaints)
+        .await
+        .expect("subscribe");
+    let errors = tx
+        .subscribe::<ErrorReport>(&KeyFilter::kind(MessageKind::Error))
+        .await
+        .expect("subscribe");
+
+    let outcomes = rx
+        .subscribe::<same_schemas::Outcome>(&KeyFilter::kind(MessageKind::Outcome))
+        .await
+        .expect("subscribe");
+    tokio::time::sleep(Duration::from_millis(300)).await;
+
+    let route = examples::route();
+    let all = examples::all(&route);
+    let template = all
+        .iter()
+        .find_map(|m| match m {
+            AnyMessage::Complaint(c) => Some(c.clone()),
+            _ => None,
+        })
+        .expect("a complaint example");
+    let outcome = all
+        .iter()
+        .find_map(|m| match m {
+            AnyMessage::Outcome(o) => Some(o.clone()),
+            _ => None,
+        })
+        .expect("an outcome example");
+    let extra = 20;
+    let mut ids = std::collections::BTreeSet::new();
+    for _ in 0..SUBSCRIBER_QUEUE + extra {
+        let mut c = (*template).clone();
+        c.envelope = tx.envelope(route.clone(), []);
+        ids.insert(c.envelope.message_id.clone());
+        tx.publish(&c).await.expect("publish");
+    }
+    // Every dropped complaint comes back as a busy report naming it.
+    let mut reported = std::collections::BTreeSet::new();
+    while reported.len() < extra {
+        let e = recv(&errors).await.message;
+        assert_eq!(e.cause, ErrorCause::Busy, "{}", e.text);
+        let id = e.message_id.expect("the report names the dropped message");
+        assert!(ids.contains(&id), "a report about a published complaint");
+        reported.insert(id);
+    }
+    assert_eq!(rx.overflowed(), extra as u64);
+    // The stalled reader blocks nothing else on its session.
+    tx.publish(outcome.as_ref()).await.expect("publish");
+    assert_eq!(recv(&outcomes).await.message, *outcome);
+    // The queue kept the first ones, in order, and the reader still gets them.
+    let first = recv(&stalled).await;
+    assert!(ids.contains(&first.message.envelope.message_id));
+    assert!(!reported.contains(&first.message.envelope.message_id));
+}

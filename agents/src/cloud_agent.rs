@@ -207,7 +207,6 @@ impl CloudAgent {
             agent,
             assets.clone(),
             config.queue_capacity,
-            None,
         );
         Self {
             bus,
@@ -226,7 +225,6 @@ impl CloudAgent {
             self.board.agent().clone(),
             self.assets.clone(),
             config.queue_capacity,
-            None,
         );
         self.config = config;
         self

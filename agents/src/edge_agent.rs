@@ -148,13 +148,15 @@ pub struct EdgeAgent {
     pub site: SiteId,
     pub bed: BedId,
     pub config: EdgeConfig,
-    /// Its status (with the recorders' presence), served on its status queryable.
+    /// Its status (with the recorders' and cloud agents' presence), served on its status
+    /// queryable.
     pub board: StatusBoard,
 }
 
 impl EdgeAgent {
-    /// The agent `agent` of bed `site`/`bed`, with default limits; it watches the recorders'
-    /// liveliness so that it can warn when sessions are not recorded.
+    /// The agent `agent` of bed `site`/`bed`, with default limits. It watches the liveliness
+    /// of the recorders and of the cloud agents, so that its status and its log warn when
+    /// sessions are not recorded or complaints not grounded.
     pub async fn new(
         bus: Bus,
         stages: Arc<EdgeStages>,
@@ -163,14 +165,9 @@ impl EdgeAgent {
         agent: AgentId,
         config: EdgeConfig,
     ) -> anyhow::Result<Self> {
-        let recorders = Presence::watch(bus.session(), AgentRole::Recorder).await?;
-        let board = StatusBoard::new(
-            AgentRole::Edge,
-            agent,
-            stages.assets().to_vec(),
-            1,
-            Some(recorders),
-        );
+        let board = StatusBoard::new(AgentRole::Edge, agent, stages.assets().to_vec(), 1)
+            .watching(Presence::watch(bus.session(), AgentRole::Recorder).await?)
+            .watching(Presence::watch(bus.session(), AgentRole::Cloud).await?);
         Ok(Self {
             bus,
             stages,

@@ -390,6 +390,7 @@ pub fn example(kind: MessageKind, route: &Route) -> AnyMessage {
             queue_depth: 0,
             queue_capacity: 16,
             recorder_present: Some(true),
+            cloud_present: None,
             warnings: Vec::new(),
             uptime_s: 12.5,
         }

@@ -70,8 +70,11 @@ pub async fn run(zenoh: &ZenohArgs, args: Args) -> anyhow::Result<ExitCode> {
     let key = MessageKey::for_route(&message.envelope().route, args.kind).in_namespace(namespace);
     let session = zenoh.open().await?;
     let bus = Bus::new(session.clone(), crate::producer("same-publish"));
+    let qos = crate::runtime::qos::of_kind(args.kind);
     let publisher = session
         .declare_publisher(key.to_string())
+        .congestion_control(qos.congestion)
+        .priority(qos.priority)
         .await
         .map_err(|e| anyhow::anyhow!("declaring a publisher on {key}: {e}"))?;
     let deadline = tokio::time::Instant::now() + args.wait;

@@ -106,10 +106,13 @@ impl Robot<'_> {
         }
         if self.args.ros {
             let key = robot::ros_pose_key(&self.args.site, &self.args.bed);
+            let pose_qos = crate::runtime::qos::of_kind(same_schemas::MessageKind::ProbeInit);
             self.bus
                 .session()
                 .put(key.clone(), robot::pose_array_cdr(probe)?)
                 .encoding(zenoh::bytes::Encoding::APPLICATION_CDR)
+                .congestion_control(pose_qos.congestion)
+                .priority(pose_qos.priority)
                 .await
                 .map_err(|e| anyhow::anyhow!("put {key}: {e}"))?;
         }

@@ -4,6 +4,14 @@
 //! invalid payload never reaches the handler and never kills the subscriber: it becomes an
 //! `ErrorReport` on the error key of the payload's session (or `same/v1/_/_/_/error` when its
 //! key is not a SAMe key) and a log line.
+//!
+//! Every subscriber has a bounded queue of [`SUBSCRIBER_QUEUE`] samples between Zenoh and its
+//! reader. A reader that falls behind never blocks the session (which would stall every other
+//! subscriber and queryable on it, and back-pressure the router): a sample that finds the
+//! queue full is dropped, and the drop is published as a `busy` `ErrorReport` about that
+//! message, on its session's error key, and counted ([`Bus::overflowed`]). So nothing is lost
+//! silently, and memory stays bounded under any flood. How samples travel to the queue is
+//! [`super::qos`]'s table.
 
 use std::marker::PhantomData;
 use std::sync::Arc;
@@ -14,19 +22,23 @@ use same_schemas::{
     BedId, Decoded, Envelope, ErrorReport, KeyFilter, Message, MessageId, MessageKey, MessageKind,
     Namespace, Producer, Route, SessionId, SiteId, ValidationError, codec,
 };
+use tokio::sync::mpsc;
 use zenoh::Session;
 use zenoh::bytes::Encoding;
-use zenoh::handlers::FifoChannelHandler;
 use zenoh::pubsub::Subscriber;
-use zenoh::qos::CongestionControl;
 use zenoh::sample::Sample;
 use zenoh_ext::{
     AdvancedPublisher, AdvancedPublisherBuilderExt, AdvancedSubscriber,
     AdvancedSubscriberBuilderExt, CacheConfig, HistoryConfig, MissDetectionConfig, RecoveryConfig,
 };
 
+use super::qos;
+
 /// Heartbeat period of advanced publishers, which lets subscribers detect missed samples.
 const HEARTBEAT: Duration = Duration::from_millis(500);
+
+/// Samples a subscriber holds for its reader before it drops (and reports) new ones.
+pub const SUBSCRIBER_QUEUE: usize = 1024;
 
 /// Why a publish or a declaration failed.
 #[derive(Debug, thiserror::Error)]
@@ -70,6 +82,7 @@ pub struct Bus {
     session: Session,
     producer: Producer,
     rejected: Arc<AtomicU64>,
+    overflowed: Arc<AtomicU64>,
 }
 
 impl Bus {
@@ -79,6 +92,7 @@ impl Bus {
             session,
             producer,
             rejected: Arc::new(AtomicU64::new(0)),
+            overflowed: Arc::new(AtomicU64::new(0)),
         }
     }
 
@@ -118,6 +132,12 @@ impl Bus {
         self.rejected.load(Ordering::Relaxed)
     }
 
+    /// How many samples this bus's subscribers have dropped because their reader was
+    /// [`SUBSCRIBER_QUEUE`] samples behind (each one reported).
+    pub fn overflowed(&self) -> u64 {
+        self.overflowed.load(Ordering::Relaxed)
+    }
+
     /// Validates, encodes and puts a message on its live key (route + kind).
     pub async fn publish<M: Message>(&self, message: &M) -> Result<MessageKey, BusError> {
         self.publish_in(Namespace::Live, message).await
@@ -137,9 +157,12 @@ impl Bus {
 
     /// Puts raw bytes as JSON on any key. For tools (replay, tests) that forward payloads.
     pub async fn put_raw(&self, key: &str, bytes: Vec<u8>) -> Result<(), BusError> {
+        let qos = qos::of_key(key);
         self.session
             .put(key, bytes)
             .encoding(Encoding::APPLICATION_JSON)
+            .congestion_control(qos.congestion)
+            .priority(qos.priority)
             .await
             .map_err(zenoh_err("put", key))
     }
@@ -152,11 +175,13 @@ impl Bus {
         history: usize,
     ) -> Result<TypedPublisher<M>, BusError> {
         let k = key.to_string();
+        let qos = qos::of_kind(M::KIND);
         let publisher = self
             .session
             .declare_publisher(k.clone())
             .encoding(Encoding::APPLICATION_JSON)
-            .congestion_control(CongestionControl::Block)
+            .congestion_control(qos.congestion)
+            .priority(qos.priority)
             .cache(CacheConfig::default().max_samples(history.max(1)))
             .sample_miss_detection(MissDetectionConfig::default().heartbeat(HEARTBEAT))
             .publisher_detection()
@@ -183,13 +208,16 @@ impl Bus {
         &self,
         keyexpr: &str,
     ) -> Result<TypedSubscriber<T>, BusError> {
+        let (queue, rx) = self.queue(keyexpr);
         let sub = self
             .session
             .declare_subscriber(keyexpr)
+            .callback(queue)
             .await
             .map_err(zenoh_err("declare subscriber", keyexpr))?;
         Ok(TypedSubscriber {
-            source: Source::Plain(sub),
+            _source: Source::Plain(sub),
+            samples: tokio::sync::Mutex::new(rx),
             bus: self.clone(),
             _message: PhantomData,
         })
@@ -203,16 +231,19 @@ impl Bus {
         filter: &KeyFilter,
     ) -> Result<TypedSubscriber<T>, BusError> {
         let k = filter.to_string();
+        let (queue, rx) = self.queue(&k);
         let sub = self
             .session
             .declare_subscriber(k.clone())
             .history(HistoryConfig::default().detect_late_publishers())
             .recovery(RecoveryConfig::default().heartbeat())
             .subscriber_detection()
+            .callback(queue)
             .await
             .map_err(zenoh_err("declare advanced subscriber", &k))?;
         Ok(TypedSubscriber {
-            source: Source::Advanced(sub),
+            _source: Source::Advanced(sub),
+            samples: tokio::sync::Mutex::new(rx),
             bus: self.clone(),
             _message: PhantomData,
         })
@@ -248,6 +279,32 @@ impl Bus {
         Ok(out)
     }
 
+    /// Queries the status queryable of agent `agent` in `role`: its status, or `None` when
+    /// it did not answer within `timeout` or answered with something that is not a valid
+    /// `AgentStatus` (logged).
+    pub async fn status(
+        &self,
+        role: same_schemas::AgentRole,
+        agent: &same_schemas::AgentId,
+        timeout: Duration,
+    ) -> Result<Option<same_schemas::AgentStatus>, BusError> {
+        let key = same_schemas::keys::status_queryable(role, agent);
+        let replies = self
+            .session
+            .get(&key)
+            .timeout(timeout)
+            .await
+            .map_err(zenoh_err("get", &key))?;
+        while let Ok(reply) = replies.recv_async().await {
+            let Ok(sample) = reply.result() else { continue };
+            match codec::decode(&sample.payload().to_bytes()) {
+                Ok(status) => return Ok(Some(status)),
+                Err(e) => tracing::warn!(key, "invalid status reply: {e}"),
+            }
+        }
+        Ok(None)
+    }
+
     /// Publishes an `ErrorReport` about a payload received on `key` that failed to decode.
     pub async fn report_decode_error(
         &self,
@@ -256,16 +313,7 @@ impl Bus {
         err: &same_schemas::DecodeError,
     ) {
         self.rejected.fetch_add(1, Ordering::Relaxed);
-        let route = MessageKey::parse(key).map_or_else(
-            |_| not_applicable_route(),
-            |k| Route {
-                site: k.site,
-                bed: k.bed,
-                session: k.session,
-            },
-        );
-        let offending = codec::peek_message_id(bytes);
-        let envelope = self.envelope(route, offending.clone());
+        let (envelope, offending) = self.envelope_about(key, bytes);
         let report = ErrorReport::from_decode(envelope, Some(key.to_owned()), offending, err);
         tracing::warn!(
             key,
@@ -275,6 +323,77 @@ impl Bus {
         );
         if let Err(e) = self.publish(&report).await {
             tracing::error!("could not publish the error report: {e}");
+        }
+    }
+}
+
+impl Bus {
+    /// An envelope for a report about the payload `bytes` received on `key`: on the key's
+    /// route (or `_/_/_`), with the payload's message id, if readable, as the parent.
+    fn envelope_about(&self, key: &str, bytes: &[u8]) -> (Envelope, Option<MessageId>) {
+        let route = MessageKey::parse(key).map_or_else(
+            |_| not_applicable_route(),
+            |k| Route {
+                site: k.site,
+                bed: k.bed,
+                session: k.session,
+            },
+        );
+        let offending = codec::peek_message_id(bytes);
+        (self.envelope(route, offending.clone()), offending)
+    }
+
+    /// The bounded queue between a subscriber on `filter` and its reader: the Zenoh callback
+    /// that fills it, and the receiving end. A sample that finds it full is dropped and
+    /// reported, and the callback returns at once, so the session is never blocked.
+    fn queue(
+        &self,
+        filter: &str,
+    ) -> (
+        impl Fn(Sample) + Send + Sync + 'static,
+        mpsc::Receiver<Sample>,
+    ) {
+        let (tx, rx) = mpsc::channel(SUBSCRIBER_QUEUE);
+        let bus = self.clone();
+        let filter = filter.to_owned();
+        let runtime = tokio::runtime::Handle::try_current().ok();
+        let callback = move |sample: Sample| {
+            let Err(mpsc::error::TrySendError::Full(sample)) = tx.try_send(sample) else {
+                return;
+            };
+            bus.overflowed.fetch_add(1, Ordering::Relaxed);
+            let key = sample.key_expr().as_str().to_owned();
+            tracing::warn!(key, filter, "subscriber queue full: sample dropped");
+            // An error report about a dropped error report could feed itself: count and log
+            // those only.
+            let is_error = MessageKey::parse(&key).is_ok_and(|k| k.kind == MessageKind::Error);
+            if let (Some(runtime), false) = (&runtime, is_error) {
+                let bus = bus.clone();
+                let filter = filter.clone();
+                let bytes = sample.payload().to_bytes().into_owned();
+                runtime.spawn(async move { bus.report_overflow(&filter, &key, &bytes).await });
+            }
+        };
+        (callback, rx)
+    }
+
+    /// Publishes a `busy` `ErrorReport` about a sample on `key` that a subscriber on `filter`
+    /// dropped because its reader was [`SUBSCRIBER_QUEUE`] samples behind.
+    async fn report_overflow(&self, filter: &str, key: &str, bytes: &[u8]) {
+        let (envelope, offending) = self.envelope_about(key, bytes);
+        let text = format!(
+            "dropped, not processed: the subscriber on `{filter}` ({}) had {SUBSCRIBER_QUEUE} \
+             samples waiting; publish again later",
+            self.producer.name
+        );
+        let busy = same_schemas::ErrorCause::Busy;
+        let report = match offending {
+            Some(id) => ErrorReport::about(envelope, busy, id, text),
+            None => ErrorReport::new(envelope, busy, text),
+        }
+        .on_key(key);
+        if let Err(e) = self.publish(&report).await {
+            tracing::error!("could not publish the overflow report: {e}");
         }
     }
 }
@@ -333,25 +452,19 @@ impl<M: Message> TypedPublisher<M> {
     }
 }
 
+/// The Zenoh subscriber feeding a [`TypedSubscriber`]'s queue; undeclared when dropped.
 #[derive(Debug)]
 enum Source {
-    Plain(Subscriber<FifoChannelHandler<Sample>>),
-    Advanced(AdvancedSubscriber<FifoChannelHandler<Sample>>),
+    Plain(#[allow(dead_code)] Subscriber<()>),
+    Advanced(#[allow(dead_code)] AdvancedSubscriber<()>),
 }
 
-impl Source {
-    async fn recv(&self) -> Option<Sample> {
-        match self {
-            Source::Plain(s) => s.recv_async().await.ok(),
-            Source::Advanced(s) => s.recv_async().await.ok(),
-        }
-    }
-}
-
-/// A subscriber that yields only valid, decoded messages.
+/// A subscriber that yields only valid, decoded messages, through a bounded queue (see the
+/// module documentation).
 #[derive(Debug)]
 pub struct TypedSubscriber<T> {
-    source: Source,
+    _source: Source,
+    samples: tokio::sync::Mutex<mpsc::Receiver<Sample>>,
     bus: Bus,
     _message: PhantomData<fn() -> T>,
 }
@@ -360,8 +473,9 @@ impl<T: Decoded> TypedSubscriber<T> {
     /// The next valid message; invalid payloads are reported and skipped. `None` once the
     /// subscriber is closed.
     pub async fn recv(&self) -> Option<Received<T>> {
+        let mut samples = self.samples.lock().await;
         loop {
-            let sample = self.source.recv().await?;
+            let sample = samples.recv().await?;
             let key = sample.key_expr().as_str().to_owned();
             let bytes = sample.payload().to_bytes();
             tracing::trace!(key, bytes = bytes.len(), "sample");

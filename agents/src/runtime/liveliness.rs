@@ -26,11 +26,13 @@ pub async fn declare(
 /// The agents of one role that are alive now, kept current in the background.
 #[derive(Debug, Clone)]
 pub struct Presence {
+    role: AgentRole,
     alive: Arc<Mutex<BTreeSet<AgentId>>>,
 }
 
 impl Presence {
-    /// Watches the liveliness tokens of `role`, starting from those already declared.
+    /// Watches the liveliness tokens of `role`, starting from those already declared, and
+    /// logs each arrival and departure.
     pub async fn watch(session: &Session, role: AgentRole) -> anyhow::Result<Self> {
         let alive = Arc::new(Mutex::new(BTreeSet::new()));
         let set = alive.clone();
@@ -44,15 +46,31 @@ impl Presence {
                     && let Ok(mut set) = set.lock()
                 {
                     match sample.kind() {
-                        SampleKind::Put => set.insert(agent),
-                        SampleKind::Delete => set.remove(&agent),
-                    };
+                        SampleKind::Put => {
+                            tracing::info!(role = role.as_str(), %agent, "peer alive");
+                            set.insert(agent);
+                        }
+                        SampleKind::Delete => {
+                            set.remove(&agent);
+                            let alive = set.len();
+                            if alive == 0 {
+                                tracing::warn!(role = role.as_str(), %agent, "peer gone; none alive");
+                            } else {
+                                tracing::info!(role = role.as_str(), %agent, alive, "peer gone");
+                            }
+                        }
+                    }
                 }
             })
             .background()
             .await
             .map_err(|e| anyhow::anyhow!("watching liveliness {key}: {e}"))?;
-        Ok(Self { alive })
+        Ok(Self { role, alive })
+    }
+
+    /// The role watched.
+    pub fn role(&self) -> AgentRole {
+        self.role
     }
 
     /// The agents alive now.

@@ -6,6 +6,7 @@ pub mod config;
 pub mod history;
 pub mod liveliness;
 pub mod logging;
+pub mod qos;
 pub mod queryable;
 pub mod shutdown;
 pub mod status;

@@ -1,5 +1,6 @@
-//! An agent's status: its role, state, work-queue load and whether a recorder is present,
-//! served on its status queryable (`same/status/v1/<role>/<agent>`).
+//! An agent's status: its role, state, work-queue load and whether the peers it depends on
+//! (a recorder, a cloud agent) are alive, served on its status queryable
+//! (`same/status/v1/<role>/<agent>`).
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU32, Ordering};
@@ -22,19 +23,17 @@ pub struct StatusBoard {
     assets: Arc<Vec<AssetRef>>,
     queue_depth: Arc<AtomicU32>,
     queue_capacity: u32,
-    recorders: Option<Presence>,
+    watched: Vec<Presence>,
 }
 
 impl StatusBoard {
     /// The board of agent `agent` in `role`, whose work queue holds `queue_capacity` jobs.
-    /// `assets` are the asset versions it serves with; `recorders`, when given, is watched
-    /// so the status warns when no recorder is alive.
+    /// `assets` are the asset versions it serves with.
     pub fn new(
         role: AgentRole,
         agent: AgentId,
         assets: Vec<AssetRef>,
         queue_capacity: usize,
-        recorders: Option<Presence>,
     ) -> Self {
         Self {
             role,
@@ -43,8 +42,16 @@ impl StatusBoard {
             assets: Arc::new(assets),
             queue_depth: Arc::new(AtomicU32::new(0)),
             queue_capacity: u32::try_from(queue_capacity).unwrap_or(u32::MAX),
-            recorders,
+            watched: Vec::new(),
         }
+    }
+
+    /// The same board, also watching `peers`: the status is degraded, with a warning, while
+    /// none of them is alive.
+    #[must_use]
+    pub fn watching(mut self, peers: Presence) -> Self {
+        self.watched.push(peers);
+        self
     }
 
     /// The agent this board describes.
@@ -66,17 +73,26 @@ impl StatusBoard {
 
     /// Whether a recorder is alive; `None` when this board does not watch recorders.
     pub fn recorder_present(&self) -> Option<bool> {
-        self.recorders.as_ref().map(Presence::any)
+        self.present(AgentRole::Recorder)
+    }
+
+    /// Whether an agent of `role` is alive; `None` when this board does not watch the role.
+    pub fn present(&self, role: AgentRole) -> Option<bool> {
+        self.watched
+            .iter()
+            .find(|p| p.role() == role)
+            .map(Presence::any)
     }
 
     /// The status now, in an envelope from `bus`.
     pub fn snapshot(&self, bus: &Bus) -> AgentStatus {
         let queue_depth = self.queue_depth.load(Ordering::Relaxed);
-        let recorder_present = self.recorder_present();
-        let mut warnings = Vec::new();
-        if recorder_present == Some(false) {
-            warnings.push("no recorder is alive: sessions are not being recorded".to_owned());
-        }
+        let warnings: Vec<String> = self
+            .watched
+            .iter()
+            .filter(|p| !p.any())
+            .map(|p| absence_warning(p.role()))
+            .collect();
         let state = if queue_depth >= self.queue_capacity {
             AgentState::Busy
         } else if warnings.is_empty() {
@@ -94,7 +110,8 @@ impl StatusBoard {
             state,
             queue_depth,
             queue_capacity: self.queue_capacity,
-            recorder_present,
+            recorder_present: self.recorder_present(),
+            cloud_present: self.present(AgentRole::Cloud),
             warnings,
             uptime_s: self.started.elapsed().as_secs_f64(),
         }
@@ -111,5 +128,16 @@ impl StatusBoard {
                 .unwrap_or_default()
         })
         .await
+    }
+}
+
+/// What it means that no agent of `role` is alive, for an agent that depends on one.
+fn absence_warning(role: AgentRole) -> String {
+    match role {
+        AgentRole::Recorder => "no recorder is alive: sessions are not being recorded".to_owned(),
+        AgentRole::Cloud => {
+            "no cloud agent is alive: new complaints are not being grounded".to_owned()
+        }
+        other => format!("no {} agent is alive", other.as_str()),
     }
 }

@@ -64,6 +64,15 @@ impl ErrorReport {
         message_id: MessageId,
         text: impl Into<String>,
     ) -> Self {
+        Self {
+            message_id: Some(message_id),
+            ..Self::new(envelope, cause, text)
+        }
+    }
+
+    /// An error report for the reason `text` (truncated to the schema's limit), about no
+    /// message in particular, or one whose id could not be read.
+    pub fn new(envelope: Envelope, cause: ErrorCause, text: impl Into<String>) -> Self {
         let mut text = text.into();
         truncate(&mut text, limits::MAX_TEXT_BYTES);
         Self {
@@ -71,11 +80,18 @@ impl ErrorReport {
             envelope,
             cause,
             key: None,
-            message_id: Some(message_id),
+            message_id: None,
             field: None,
             stage: None,
             text,
         }
+    }
+
+    /// Names the key expression of the offending input.
+    #[must_use]
+    pub fn on_key(mut self, key: &str) -> Self {
+        self.key = Some(key.to_owned());
+        self
     }
 
     /// Names the stage that failed.
@@ -103,17 +119,11 @@ impl ErrorReport {
             DecodeError::Malformed { .. } => ErrorCause::Malformed,
             DecodeError::Invalid { .. } => ErrorCause::Invalid,
         };
-        let mut text = err.to_string();
-        truncate(&mut text, limits::MAX_TEXT_BYTES);
         Self {
-            schema_version: crate::SCHEMA_VERSION,
-            envelope,
-            cause,
             key,
             message_id,
             field: Some(err.field()),
-            stage: None,
-            text,
+            ..Self::new(envelope, cause, err.to_string())
         }
     }
 }

@@ -70,6 +70,10 @@ pub struct AgentStatus {
     /// Whether a recorder's liveliness token is visible (every session should be recorded).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub recorder_present: Option<bool>,
+    /// Whether a cloud agent's liveliness token is visible, for agents that depend on one
+    /// (the edge agents: without a cloud agent, new complaints are not grounded).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cloud_present: Option<bool>,
     #[serde(default)]
     pub warnings: Vec<String>,
     /// Seconds since the agent started.
