@@ -21,6 +21,7 @@ pub mod kind;
 pub mod limits;
 pub mod message;
 pub mod messages;
+pub mod ros_camera;
 pub mod schema;
 pub mod validate;
 pub mod vocab;

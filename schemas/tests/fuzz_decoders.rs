@@ -115,6 +115,35 @@ proptest! {
         let _ = cdr::decode::<cdr::CameraInfo>(&bytes);
     }
 
+    /// Any three ROS camera messages, including inconsistent ones, make a valid frame or a
+    /// typed error; never a panic.
+    #[test]
+    fn ros_camera_frames_validate_or_are_refused(
+        enc in prop::sample::select(vec!["rgb8", "bgr8", "mono8", "16UC1", "32FC1", "yuv422", ""]),
+        denc in prop::sample::select(vec!["16UC1", "32FC1", "rgb8", "mono16"]),
+        w in 0u32..6, h in 0u32..6, iw in 0u32..6, ih in 0u32..6,
+        pad in 0u32..5, big in 0u8..2, fx in -10.0f64..1000.0,
+        cut in 0usize..3,
+    ) {
+        let image = |encoding: &str, bpp: u32| {
+            let step = w * bpp + pad;
+            let mut data = vec![7u8; (step * h) as usize];
+            data.truncate(data.len().saturating_sub(cut));
+            cdr::Image { width: w, height: h, encoding: encoding.into(), is_bigendian: big, step, data, ..cdr::Image::default() }
+        };
+        let color = image(enc, 3);
+        let depth = image(denc, 2);
+        let info = cdr::CameraInfo {
+            width: iw, height: ih,
+            k: [fx, 0.0, f64::from(iw) / 2.0, 0.0, fx, f64::from(ih) / 2.0, 0.0, 0.0, 1.0],
+            ..cdr::CameraInfo::default()
+        };
+        let envelope = Envelope::new(examples::route(), examples::producer());
+        if let Ok(frame) = same_schemas::ros_camera::camera_frame(envelope, &color, &depth, &info, true) {
+            prop_assert!(frame.validate().is_ok(), "{:?}", frame.validate());
+        }
+    }
+
     #[test]
     fn peek_never_panics(bytes in prop::collection::vec(any::<u8>(), 0..256)) {
         let _ = codec::peek_message_id(&bytes);
