@@ -112,16 +112,29 @@ impl Embeddings {
     }
 }
 
-/// The dot product of two equally long slices, summed in a fixed order (four interleaved
-/// partial sums, then added pairwise), so the same inputs always give the same bits.
+/// Independent partial sums of [`dot`]: enough for the compiler to keep several SIMD
+/// registers busy (four SSE or two AVX vectors of `f32`), on any x86-64 or aarch64 target.
+const LANES: usize = 16;
+
+/// The dot product of two equally long slices, summed in a fixed order (sixteen interleaved
+/// partial sums, added pairwise, then the tail in order), so the same inputs give the same
+/// bits on every machine: the order is fixed by this code, not by the CPU's vector width,
+/// and Rust never fuses `a * b + c` into an FMA on its own.
 pub fn dot(a: &[f32], b: &[f32]) -> f32 {
     debug_assert_eq!(a.len(), b.len());
-    let mut acc = [0.0f32; 4];
-    let mut ca = a.chunks_exact(4);
-    let mut cb = b.chunks_exact(4);
+    let mut acc = [0.0f32; LANES];
+    let mut ca = a.chunks_exact(LANES);
+    let mut cb = b.chunks_exact(LANES);
     for (x, y) in (&mut ca).zip(&mut cb) {
         for ((s, a), b) in acc.iter_mut().zip(x).zip(y) {
             *s += a * b;
+        }
+    }
+    let mut width = LANES;
+    while width > 1 {
+        width /= 2;
+        for i in 0..width {
+            acc[i] += acc[i + width];
         }
     }
     let tail: f32 = ca
@@ -130,7 +143,7 @@ pub fn dot(a: &[f32], b: &[f32]) -> f32 {
         .zip(cb.remainder())
         .map(|(x, y)| x * y)
         .sum();
-    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+    acc[0] + tail
 }
 
 #[cfg(test)]

@@ -21,6 +21,10 @@ const CHUNK: usize = 16 * BATCH_SIZE;
 const MAGIC: &[u8; 8] = b"SAMEEMB1";
 /// Bumped whenever [`unit_text`] changes, so old caches are not reused.
 const TEXT_VERSION: &str = "unit-text-v1";
+/// Bumped whenever the arithmetic behind the stored vectors changes (the summation order of
+/// [`crate::embed::vectors::dot`], which normalises them), so that a cached matrix always has
+/// the bits a fresh build would give.
+const NUMERICS_VERSION: &str = "dot-16-lanes";
 const KEY_HEX: usize = 64;
 const HEADER_BYTES: usize = MAGIC.len() + KEY_HEX + 4 + 8;
 
@@ -90,7 +94,7 @@ impl EmbeddingCache {
     /// The cache key of `units` under the embedder with digest `model_digest`.
     pub fn key(model_digest: &str, units: &[Unit]) -> String {
         let mut h = Sha256::new();
-        for part in [TEXT_VERSION, model_digest] {
+        for part in [TEXT_VERSION, NUMERICS_VERSION, model_digest] {
             h.update((part.len() as u64).to_le_bytes());
             h.update(part.as_bytes());
         }
