@@ -25,14 +25,13 @@ use std::path::{Path, PathBuf};
 use same_recordings::{Difference, RecordedMessage, RecordingReader, Tolerance, compare_values};
 use same_schemas::{
     AnyMessage, AssetKind, AssetRef, BodyObservation, Complaint, ErrorCause, GroundedTarget,
-    MessageId, MessageKind, codec,
+    MessageId, MessageKind, Producer, codec,
 };
 use serde::Serialize;
 
 use crate::cli::ground::{LoadedGrounder, Method, load_grounder};
 use crate::cloud_agent;
 use crate::edge_stages::{BedConfig, EdgeStages, StageError};
-use crate::runtime::Bus;
 
 /// The float tolerance across builds and platforms: 1e-6 absolute (a micrometre where the
 /// unit is metres, a microradian for angles, 1e-6 of a score) or 1e-6 relative, whichever is
@@ -321,9 +320,13 @@ struct Decoded<'a> {
     message: AnyMessage,
 }
 
-/// Audits one recording file. `bus` stamps the envelopes of the re-run outputs (which are
-/// never published and never compared).
-pub fn audit(file: &Path, bus: &Bus, options: &AuditOptions) -> Result<AuditReport, AuditError> {
+/// Audits one recording file. `producer` stamps the envelopes of the re-run outputs (which
+/// are never published and never compared).
+pub fn audit(
+    file: &Path,
+    producer: &Producer,
+    options: &AuditOptions,
+) -> Result<AuditReport, AuditError> {
     let reader = RecordingReader::open(file)?;
     let recorded = reader.messages()?;
     let metadata = reader.metadata()?;
@@ -461,7 +464,7 @@ pub fn audit(file: &Path, bus: &Bus, options: &AuditOptions) -> Result<AuditRepo
                     continue;
                 };
                 let rerun =
-                    match cloud_agent::ground(bus, &grounder.grounder, &csg_assets, complaint) {
+                    match cloud_agent::ground(producer, &grounder.grounder, &csg_assets, complaint) {
                         Ok(target) => codec::content(&target),
                         Err(report) => codec::content(report.as_ref()),
                     };
@@ -487,7 +490,7 @@ pub fn audit(file: &Path, bus: &Bus, options: &AuditOptions) -> Result<AuditRepo
                         continue;
                     };
                     let rerun = match cloud_agent::ground(
-                        bus,
+                        producer,
                         &grounder.grounder,
                         &csg_assets,
                         complaint,
@@ -518,7 +521,7 @@ pub fn audit(file: &Path, bus: &Bus, options: &AuditOptions) -> Result<AuditRepo
                     ));
                     continue;
                 };
-                let rerun = match stages.run(bus, observation, target) {
+                let rerun = match stages.run(producer, observation, target) {
                     Ok(_) => serde_json::json!({ "stage": null, "text": "the stages succeed" }),
                     Err(err) => {
                         serde_json::json!({ "stage": err.stage(), "text": err.to_string() })
@@ -554,7 +557,7 @@ pub fn audit(file: &Path, bus: &Bus, options: &AuditOptions) -> Result<AuditRepo
                 };
                 let run = edge_runs
                     .entry((obs_id.clone(), target_id.clone()))
-                    .or_insert_with(|| stages.run(bus, observation, target));
+                    .or_insert_with(|| stages.run(producer, observation, target));
                 let rerun = match (run, &d.message) {
                     (Ok(o), AnyMessage::Body(_)) => codec::content(&o.body),
                     (Ok(o), AnyMessage::Anatomy(_)) => codec::content(&o.anatomy),

@@ -13,8 +13,9 @@ use std::time::Duration;
 
 use same_cloud::ground::Grounder;
 use same_schemas::{
-    AgentId, AgentRole, AssetRef, Command, CommandAction, Complaint, ErrorCause, ErrorReport,
-    GroundedTarget, KeyFilter, MessageKind, SCHEMA_VERSION, SessionId, StageLatency,
+    AgentId, AgentRole, AssetRef, Command, CommandAction, Complaint, Envelope, ErrorCause,
+    ErrorReport, GroundedTarget, KeyFilter, MessageKind, Producer, SCHEMA_VERSION, SessionId,
+    StageLatency,
 };
 use tokio::sync::mpsc;
 
@@ -46,19 +47,17 @@ impl Default for CloudConfig {
     }
 }
 
-/// Grounds one complaint into a `GroundedTarget`, or the `ErrorReport` that says why not.
+/// Grounds one complaint into a `GroundedTarget`, or the `ErrorReport` that says why not;
+/// `producer` stamps the envelopes.
 pub fn ground(
-    bus: &Bus,
+    producer: &Producer,
     grounder: &Grounder,
     assets: &[AssetRef],
     complaint: &Complaint,
 ) -> Result<GroundedTarget, Box<ErrorReport>> {
     let started = std::time::Instant::now();
-    let envelope = bus
-        .envelope(
-            complaint.envelope.route.clone(),
-            [complaint.envelope.message_id.clone()],
-        )
+    let envelope = Envelope::new(complaint.envelope.route.clone(), producer.clone())
+        .with_parents([complaint.envelope.message_id.clone()])
         .with_assets(assets.iter().cloned());
     match grounder.ground(&complaint.text) {
         Ok(g) => {
@@ -80,7 +79,12 @@ pub fn ground(
             })
         }
         Err(e) => Err(Box::new(
-            bus.report(&complaint.envelope, ErrorCause::Stage, e.to_string())
+            ErrorReport::answering(
+                &complaint.envelope,
+                producer.clone(),
+                ErrorCause::Stage,
+                e.to_string(),
+            )
                 .in_stage("csg")
                 .at_field("text"),
         )),
@@ -103,7 +107,7 @@ impl Worker {
         let worker = self.clone();
         let c = complaint.clone();
         let job = tokio::task::spawn_blocking(move || {
-            ground(&worker.bus, &worker.grounder, &worker.assets, &c)
+            ground(worker.bus.producer(), &worker.grounder, &worker.assets, &c)
         });
         let outcome = tokio::time::timeout(self.timeout, job).await;
         self.board.dequeued();

@@ -2,6 +2,10 @@
 //! target arrives (or an observation for a pending target), runs the edge stages and
 //! publishes the body, the anatomy and the probe initialization.
 //!
+//! Observations come ready-made, or from camera frames: `CameraFrame` messages on a session's
+//! key, and a ROS 2 camera's topics through `zenoh-bridge-ros2dds` ([`crate::edge_camera`]).
+//! A frame's observation is published (so it is recorded) and then used like any other.
+//!
 //! Outputs go out through advanced publishers with a history cache and are also kept in a
 //! store served on the bed's queryable (`same/v1/<site>/<bed>/**`), so a robot that starts
 //! late or restarts gets the latest state either way. Stale observations are refused with a
@@ -13,11 +17,12 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use same_schemas::{
-    AgentId, AgentRole, AnatomyState, BedId, BodyObservation, BodyState, Command, CommandAction,
-    ErrorCause, GroundedTarget, KeyFilter, Message, MessageKind, ProbeInitialization, SessionId,
-    SiteId,
+    AgentId, AgentRole, AnatomyState, BedId, BodyObservation, BodyState, CameraFrame, Command,
+    CommandAction, ErrorCause, GroundedTarget, KeyFilter, Message, MessageKind,
+    ProbeInitialization, Route, SessionId, SiteId,
 };
 
+use crate::edge_camera::{CameraFront, RosCameraAssembler, RosCameraKeys, RosPart};
 use crate::edge_stages::EdgeStages;
 use crate::runtime::liveliness::Presence;
 use crate::runtime::{Bus, HistoryPublishers, LatestStore, StatusBoard, queryable};
@@ -151,6 +156,10 @@ pub struct EdgeAgent {
     /// Its status (with the recorders' and cloud agents' presence), served on its status
     /// queryable.
     pub board: StatusBoard,
+    /// Camera frames to observations (without models, frames are refused).
+    pub camera: CameraFront,
+    /// The bed's ROS 2 camera topics, if it has one.
+    pub ros_camera: Option<RosCameraKeys>,
 }
 
 impl EdgeAgent {
@@ -175,7 +184,18 @@ impl EdgeAgent {
             bed,
             config,
             board,
+            camera: CameraFront::default(),
+            ros_camera: None,
         })
+    }
+
+    /// The same agent, turning camera frames into observations with `camera`, and listening
+    /// to the ROS 2 camera topics `ros_camera`.
+    #[must_use]
+    pub fn with_camera(mut self, camera: CameraFront, ros_camera: Option<RosCameraKeys>) -> Self {
+        self.camera = camera;
+        self.ros_camera = ros_camera;
+        self
     }
 }
 
@@ -192,6 +212,8 @@ pub async fn run(
         bed,
         config,
         board,
+        camera,
+        ros_camera,
     } = agent;
     let bed_filter = KeyFilter::bed(site.clone(), bed.clone());
     let observations = bus
@@ -205,6 +227,13 @@ pub async fn run(
     let commands = bus
         .subscribe::<Command>(&bed_filter.clone().of_kind(MessageKind::Command))
         .await?;
+    let frames = bus
+        .subscribe::<CameraFrame>(&bed_filter.clone().of_kind(MessageKind::Camera))
+        .await?;
+    let mut ros = match ros_camera {
+        Some(keys) => Some(RosCamera::subscribe(&bus, keys).await?),
+        None => None,
+    };
     let outputs = Outputs::new(&bus, config.sessions);
     let store = outputs.latest.clone();
     let _latest = queryable::serve(bus.session(), &bed_filter.to_string(), move |query| {
@@ -237,9 +266,39 @@ pub async fn run(
                 on_command(&bus, &outputs, &mut state, &c.message).await?;
                 continue;
             }
+            f = frames.recv() => {
+                let Some(f) = f else { break };
+                let session = f.key.session.clone();
+                match camera.observe(bus.producer(), f.message).await {
+                    Ok(observation) => {
+                        bus.publish(&observation).await?;
+                        state.observations.insert(session.clone(), observation);
+                    }
+                    Err(report) => {
+                        tracing::warn!(%session, "camera frame refused: {}", report.text);
+                        bus.publish(report.as_ref()).await?;
+                        continue;
+                    }
+                }
+                session
+            }
+            s = async { ros.as_mut()?.next().await }, if ros.is_some() => {
+                if s.is_none() {
+                    ros = None;
+                }
+                continue;
+            }
         };
         if state.touch(&session, config.sessions) && board.recorder_present() == Some(false) {
             tracing::warn!(%session, "no recorder is alive: this session is not being recorded");
+        }
+        if let (None, Some(target), Some(ros)) = (
+            state.observations.get(&session),
+            state.pending.get(&session),
+            &ros,
+        ) {
+            ros.frame_for(&bus, &target.envelope.route, config.max_observation_age)
+                .await?;
         }
         let (Some(observation), Some(target)) = (
             state.observations.get(&session),
@@ -271,7 +330,7 @@ pub async fn run(
         state.pending.remove(&session);
         let (b, s) = (bus.clone(), stages.clone());
         let t = target.clone();
-        let computed = tokio::task::spawn_blocking(move || s.run(&b, &observation, &t)).await?;
+        let computed = tokio::task::spawn_blocking(move || s.run(b.producer(), &observation, &t)).await?;
         match computed {
             Ok(out) => match outputs.publish_all(&out).await {
                 Ok(()) => {
@@ -301,6 +360,74 @@ pub async fn run(
         }
     }
     Ok(())
+}
+
+/// The bed's ROS 2 camera: its topics' subscribers and the latest synchronised frame.
+struct RosCamera {
+    color: crate::runtime::RawSubscriber,
+    depth: crate::runtime::RawSubscriber,
+    info: crate::runtime::RawSubscriber,
+    latest: RosCameraAssembler,
+    /// Image or camera-info samples refused so far.
+    refused: u64,
+}
+
+impl RosCamera {
+    async fn subscribe(bus: &Bus, keys: RosCameraKeys) -> anyhow::Result<Self> {
+        tracing::info!(color = keys.color, depth = keys.depth, info = keys.info, "ROS 2 camera");
+        Ok(Self {
+            color: bus.subscribe_raw(&keys.color).await?,
+            depth: bus.subscribe_raw(&keys.depth).await?,
+            info: bus.subscribe_raw(&keys.info).await?,
+            latest: RosCameraAssembler::new(keys),
+            refused: 0,
+        })
+    }
+
+    /// Takes the next sample of any of the topics; `None` once one is closed.
+    async fn next(&mut self) -> Option<()> {
+        let (part, (key, bytes)) = tokio::select! {
+            s = self.color.recv() => (RosPart::Color, s?),
+            s = self.depth.recv() => (RosPart::Depth, s?),
+            s = self.info.recv() => (RosPart::Info, s?),
+        };
+        if let Err(e) = self.latest.take(part, &bytes) {
+            self.refused += 1;
+            // A camera streams: log the first refusal, then every hundredth.
+            if self.refused % 100 == 1 {
+                tracing::warn!(key, refused = self.refused, "ROS camera sample refused: {e}");
+            }
+        }
+        Some(())
+    }
+
+    /// Publishes the latest frame as the `CameraFrame` of `route`, when it is younger than
+    /// `max_age`; the agent's own camera subscriber then observes it.
+    async fn frame_for(
+        &self,
+        bus: &Bus,
+        route: &Route,
+        max_age: Duration,
+    ) -> anyhow::Result<()> {
+        let Some(captured) = self.latest.latest_ns() else {
+            return Ok(());
+        };
+        let age = Duration::from_nanos(same_schemas::now_ns().saturating_sub(captured));
+        if age > max_age {
+            tracing::warn!(age_s = age.as_secs_f64(), "the ROS camera's latest frame is stale");
+            return Ok(());
+        }
+        match self.latest.frame(bus.envelope(route.clone(), [])) {
+            Some(Ok(frame)) => {
+                bus.publish(&frame).await?;
+            }
+            Some(Err(e)) => {
+                tracing::warn!(session = %route.session, "ROS camera frame refused: {e}");
+            }
+            None => {}
+        }
+        Ok(())
+    }
 }
 
 /// Acts on a command for one of this bed's sessions.

@@ -10,11 +10,10 @@ use same_edge::body::BodyModel;
 use same_edge::body::fit::{FitOptions, fit_keypoints};
 use same_schemas::{
     AnatomyState, AssetKind, AssetRef, BodyObservation, BodyState, Envelope, Frame, GroundedTarget,
-    ProbeInitialization, SCHEMA_VERSION, StageLatency, Transform,
+    Producer, ProbeInitialization, SCHEMA_VERSION, StageLatency, Transform,
 };
 use serde::Deserialize;
 
-use crate::runtime::Bus;
 
 /// Why a stage refused its input.
 #[derive(Debug, thiserror::Error)]
@@ -61,6 +60,10 @@ pub struct BedConfig {
     /// Observations older than this when a target arrives are refused as stale, seconds.
     #[serde(default = "default_max_observation_age_s")]
     pub max_observation_age_s: f64,
+    /// The bed camera's ROS 2 topics as `zenoh-bridge-ros2dds` maps them to keys, when a
+    /// ROS 2 driver streams it.
+    #[serde(default)]
+    pub ros_camera: Option<crate::edge_camera::RosCameraKeys>,
 }
 
 fn default_max_observation_age_s() -> f64 {
@@ -74,6 +77,7 @@ impl Default for BedConfig {
             camera_to_robot_base: None,
             tcp_offset_m: None,
             max_observation_age_s: default_max_observation_age_s(),
+            ros_camera: None,
         }
     }
 }
@@ -161,10 +165,11 @@ impl EdgeStages {
         &self.assets
     }
 
-    /// Runs fit, ARI and ATI. Envelopes name both inputs as parents and carry stage latencies.
+    /// Runs fit, ARI and ATI. Envelopes, stamped by `producer`, name both inputs as parents
+    /// and carry stage latencies.
     pub fn run(
         &self,
-        bus: &Bus,
+        producer: &Producer,
         observation: &BodyObservation,
         target: &GroundedTarget,
     ) -> Result<EdgeOutputs, StageError> {
@@ -174,8 +179,8 @@ impl EdgeStages {
             target.envelope.message_id.clone(),
         ];
         let envelope = |latencies: Vec<StageLatency>| -> Envelope {
-            let mut e = bus
-                .envelope(route.clone(), parents.clone())
+            let mut e = Envelope::new(route.clone(), producer.clone())
+                .with_parents(parents.clone())
                 .with_assets(self.assets.iter().cloned());
             e.latencies = latencies;
             e

@@ -9,6 +9,7 @@ pub mod cli;
 pub mod cloud_agent;
 pub mod demo;
 pub mod edge_agent;
+pub mod edge_camera;
 pub mod edge_stages;
 pub mod memory;
 pub mod models;

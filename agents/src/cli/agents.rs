@@ -11,6 +11,7 @@ use same_schemas::{AgentId, AgentRole, BedId, SiteId};
 use super::ground::{self, Method};
 use crate::cloud_agent::{CloudAgent, CloudConfig};
 use crate::edge_agent::{EdgeAgent, EdgeConfig};
+use crate::edge_camera::CameraFront;
 use crate::edge_stages::{BedConfig, EdgeStages};
 use crate::runtime::{Bus, ZenohArgs, liveliness, shutdown};
 use crate::{cloud_agent, edge_agent};
@@ -57,6 +58,10 @@ pub struct EdgeArgs {
     /// offset, observation age limit. Example: `deploy/edge/bed.json5`.
     #[arg(long)]
     pub bed_config: Option<PathBuf>,
+    /// Models directory, for the camera model (BlazePose); default `$SAME_MODELS_DIR`, else
+    /// `~/.cache/same/models`. Without it, camera frames are refused with an error report.
+    #[arg(long)]
+    pub models_dir: Option<PathBuf>,
 }
 
 pub async fn run_cloud(zenoh: &ZenohArgs, args: CloudArgs) -> anyhow::Result<ExitCode> {
@@ -106,7 +111,11 @@ pub async fn run_edge(zenoh: &ZenohArgs, args: EdgeArgs) -> anyhow::Result<ExitC
         max_observation_age: Duration::from_secs_f64(bed.max_observation_age_s),
         ..EdgeConfig::default()
     };
-    let edge = EdgeAgent::new(bus, stages, args.site, args.bed, agent, config).await?;
+    let models = args.models_dir.unwrap_or_else(crate::models::default_dir);
+    let camera = CameraFront::load(&models)?;
+    let edge = EdgeAgent::new(bus, stages, args.site, args.bed, agent, config)
+        .await?
+        .with_camera(camera, bed.ros_camera.clone());
     edge_agent::run(
         edge,
         || tracing::info!("edge agent ready"),

@@ -6,7 +6,6 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use crate::audit::{self, AuditOptions, ToleranceChoice};
-use crate::runtime::{Bus, Mode, ZenohArgs};
 
 /// Options of `same audit`.
 #[derive(Debug, clap::Args)]
@@ -34,10 +33,7 @@ pub struct Args {
 }
 
 pub async fn run(args: Args) -> anyhow::Result<ExitCode> {
-    // The stages stamp envelopes through a bus; this one is loopback-only and publishes
-    // nothing.
-    let session = ZenohArgs::loopback(Mode::Peer, &[], &[]).open().await?;
-    let bus = Bus::new(session.clone(), crate::producer("same-audit"));
+    let producer = crate::producer("same-audit");
     let options = AuditOptions {
         method: args.method,
         tolerance: args.tolerance,
@@ -46,13 +42,12 @@ pub async fn run(args: Args) -> anyhow::Result<ExitCode> {
         bed_config: args.bed_config,
     };
     let file = args.file.clone();
-    let report = tokio::task::spawn_blocking(move || audit::audit(&file, &bus, &options)).await??;
+    let report = tokio::task::spawn_blocking(move || audit::audit(&file, &producer, &options)).await??;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
         print!("{}", report.to_text());
     }
-    crate::runtime::close(session).await?;
     Ok(if report.passed() {
         ExitCode::SUCCESS
     } else {

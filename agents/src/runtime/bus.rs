@@ -119,12 +119,7 @@ impl Bus {
         cause: same_schemas::ErrorCause,
         text: impl Into<String>,
     ) -> ErrorReport {
-        ErrorReport::about(
-            self.envelope(input.route.clone(), [input.message_id.clone()]),
-            cause,
-            input.message_id.clone(),
-            text,
-        )
+        ErrorReport::answering(input, self.producer.clone(), cause, text)
     }
 
     /// How many payloads this bus's subscribers have rejected.
@@ -220,6 +215,21 @@ impl Bus {
             samples: tokio::sync::Mutex::new(rx),
             bus: self.clone(),
             _message: PhantomData,
+        })
+    }
+
+    /// Subscribes to raw payloads on any key expression: for CDR from a ROS 2 bridge.
+    pub async fn subscribe_raw(&self, keyexpr: &str) -> Result<RawSubscriber, BusError> {
+        let (queue, rx) = self.queue(keyexpr);
+        let sub = self
+            .session
+            .declare_subscriber(keyexpr)
+            .callback(queue)
+            .await
+            .map_err(zenoh_err("declare subscriber", keyexpr))?;
+        Ok(RawSubscriber {
+            _source: sub,
+            samples: tokio::sync::Mutex::new(rx),
         })
     }
 
@@ -364,10 +374,15 @@ impl Bus {
             bus.overflowed.fetch_add(1, Ordering::Relaxed);
             let key = sample.key_expr().as_str().to_owned();
             tracing::warn!(key, filter, "subscriber queue full: sample dropped");
-            // An error report about a dropped error report could feed itself: count and log
-            // those only.
-            let is_error = MessageKey::parse(&key).is_ok_and(|k| k.kind == MessageKind::Error);
-            if let (Some(runtime), false) = (&runtime, is_error) {
+            // Only the drop of a message that must not be lost is reported: not a camera frame
+            // or a status (superseded by the next, see `qos`), nor a key outside SAMe's; and
+            // not an error report, whose own report could feed itself. Those are counted and
+            // logged.
+            let reportable = MessageKey::parse(&key).is_ok_and(|k| {
+                k.kind != MessageKind::Error
+                    && qos::of_kind(k.kind).congestion == zenoh::qos::CongestionControl::Block
+            });
+            if let (Some(runtime), true) = (&runtime, reportable) {
                 let bus = bus.clone();
                 let filter = filter.clone();
                 let bytes = sample.payload().to_bytes().into_owned();
@@ -449,6 +464,25 @@ impl<M: Message> TypedPublisher<M> {
             .put(bytes)
             .await
             .map_err(zenoh_err("put", &k))
+    }
+}
+
+/// A subscriber to payloads that are not SAMe messages (a ROS 2 bridge's CDR), with the
+/// same bounded queue as a [`TypedSubscriber`].
+#[derive(Debug)]
+pub struct RawSubscriber {
+    _source: Subscriber<()>,
+    samples: tokio::sync::Mutex<mpsc::Receiver<Sample>>,
+}
+
+impl RawSubscriber {
+    /// The next sample's key and payload; `None` once the subscriber is closed.
+    pub async fn recv(&self) -> Option<(String, Vec<u8>)> {
+        let sample = self.samples.lock().await.recv().await?;
+        Some((
+            sample.key_expr().as_str().to_owned(),
+            sample.payload().to_bytes().into_owned(),
+        ))
     }
 }
 

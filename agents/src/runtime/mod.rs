@@ -11,7 +11,7 @@ pub mod queryable;
 pub mod shutdown;
 pub mod status;
 
-pub use bus::{Bus, BusError, Received, TypedSubscriber};
+pub use bus::{Bus, BusError, RawSubscriber, Received, TypedSubscriber};
 pub use config::{Mode, ZenohArgs, close};
 pub use history::HistoryPublishers;
 pub use queryable::{LatestStore, Served};

@@ -70,6 +70,19 @@ impl ErrorReport {
         }
     }
 
+    /// An error report by `producer` about the input message whose envelope is `input`: on
+    /// its route, with it as the parent.
+    pub fn answering(
+        input: &Envelope,
+        producer: crate::Producer,
+        cause: ErrorCause,
+        text: impl Into<String>,
+    ) -> Self {
+        let envelope = Envelope::new(input.route.clone(), producer)
+            .with_parents([input.message_id.clone()]);
+        Self::about(envelope, cause, input.message_id.clone(), text)
+    }
+
     /// An error report for the reason `text` (truncated to the schema's limit), about no
     /// message in particular, or one whose id could not be read.
     pub fn new(envelope: Envelope, cause: ErrorCause, text: impl Into<String>) -> Self {
