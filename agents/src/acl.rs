@@ -7,7 +7,7 @@
 //! | role | writes | reads |
 //! |---|---|---|
 //! | `cloud` | `target`, `error` of every bed | `complaint`, `command` of every bed |
-//! | `edge-<site>-<bed>` | `observation`, `body`, `anatomy`, `probe_init`, `error`, the bed's latest-state queryable | `observation`, `camera`, `target`, `command` of its bed; recorders' liveliness |
+//! | `edge-<site>-<bed>` | `camera`, `observation`, `body`, `anatomy`, `probe_init`, `error`, the bed's latest-state queryable | `observation`, `camera`, `target`, `command` of its bed; its ROS camera topics (`same/ros/<site'>/<bed'>/camera/**`); recorders' and cloud agents' liveliness |
 //! | `triage-<name>` | `complaint`, `command` of its own sessions (`<name>-...`) | `target`, `probe_init`, `error` of its own sessions; status |
 //! | `robot-<site>-<bed>` | `outcome`, `command` of its bed; its ROS pose key | `probe_init`, `anatomy`, `error` of its bed; status |
 //! | `recorder` | nothing | everything under `same/**` |
@@ -163,15 +163,30 @@ fn grants(d: &Deployment) -> Vec<Grant> {
                 "*",
                 &[K::Observation, K::Camera, K::Target, K::Command],
             );
-            edge.reads
-                .push(format!("same/alive/v1/{}/**", AgentRole::Recorder.as_str()));
+            for watched in [AgentRole::Recorder, AgentRole::Cloud] {
+                edge.reads
+                    .push(format!("same/alive/v1/{}/**", watched.as_str()));
+            }
+            // The bed camera's ROS 2 topics, through the bridge.
+            edge.reads.push(format!(
+                "{}/**",
+                crate::robot::ros_camera_prefix(&site.site, bed)
+            ));
             // The bedside turns camera frames into observations and fitted bodies, and
-            // publishes both so that they are recorded.
+            // publishes both so that they are recorded; a ROS camera's frame is published
+            // as the session's `camera` message.
             edge.writes.extend(data(
                 s,
                 b,
                 "*",
-                &[K::Observation, K::Body, K::Anatomy, K::ProbeInit, K::Error],
+                &[
+                    K::Camera,
+                    K::Observation,
+                    K::Body,
+                    K::Anatomy,
+                    K::ProbeInit,
+                    K::Error,
+                ],
             ));
             // The bed's latest-state queryable.
             edge.serves.push(format!("same/v1/{s}/{b}/**"));

@@ -269,6 +269,18 @@ pub fn ros_pose_key(site: &same_schemas::SiteId, bed: &same_schemas::BedId) -> S
     )
 }
 
+/// `same/ros/<site>/<bed>/camera`, with ids mapped as by [`ros_pose_key`]: where a bed's
+/// ROS 2 camera topics are expected (a bridge with the namespace `/same/ros/<site>/<bed>` maps
+/// the driver's `/camera/...` topics under it), and what the deployment's ACL lets the bed's
+/// edge agent read.
+pub fn ros_camera_prefix(site: &same_schemas::SiteId, bed: &same_schemas::BedId) -> String {
+    format!(
+        "same/ros/{}/{}/camera",
+        ros_token(site.as_str()),
+        ros_token(bed.as_str())
+    )
+}
+
 fn ros_token(id: &str) -> String {
     let mut out = String::with_capacity(id.len() + 2);
     for c in id.chars() {
