@@ -70,6 +70,6 @@ fn the_systems_run_and_score_a_few_dev_items() {
         3,
         "each item answered or fell back"
     );
-    let md = markdown("csg-dev.jsonl", items.len(), &runs, &info);
+    let md = markdown("csg-dev.jsonl", "", items.len(), &runs, &info);
     assert!(md.contains("| retrieval + LLM |") && md.contains(&info.db_sha256));
 }

@@ -95,6 +95,18 @@ pub struct CsgArgs {
     pub json: bool,
 }
 
+/// `2` -> `2nd`, `3` -> `3rd`, `11` -> `11th`.
+fn ordinal(n: usize) -> String {
+    let suffix = match (n % 10, n % 100) {
+        (_, 11..=13) => "th",
+        (1, _) => "st",
+        (2, _) => "nd",
+        (3, _) => "rd",
+        _ => "th",
+    };
+    format!("{n}{suffix}")
+}
+
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     match &args.command {
         EvalCommand::Csg(a) => run_csg(a),
@@ -151,14 +163,12 @@ fn run_csg(args: &CsgArgs) -> anyhow::Result<ExitCode> {
     if args.json {
         println!("{}", serde_json::to_string_pretty(&runs)?);
     }
-    let label = match args.every {
-        0 | 1 => args.set.display().to_string(),
-        n => format!(
-            "{}` (every {n}th item, from the first) `",
-            args.set.display()
-        ),
+    let selection = match args.every {
+        0 | 1 => String::new(),
+        n => format!(" (every {} item, from the first)", ordinal(n)),
     };
-    let md = markdown(&label, items.len(), &runs, &info);
+    let set = args.set.display().to_string();
+    let md = markdown(&set, &selection, items.len(), &runs, &info);
     print!("{md}");
     if let Some(path) = &args.report {
         std::fs::write(path, &md).with_context(|| format!("writing {}", path.display()))?;

@@ -222,9 +222,15 @@ pub fn llm_timings(runs: &[SystemRun]) -> String {
 
 /// The report of a run: the assets, the score tables, the LLM timings and whether the LLM
 /// beats retrieval alone.
-pub fn markdown(set: &str, items: usize, runs: &[SystemRun], info: &RunInfo) -> String {
+pub fn markdown(
+    set: &str,
+    selection: &str,
+    items: usize,
+    runs: &[SystemRun],
+    info: &RunInfo,
+) -> String {
     let mut md = format!(
-        "{items} items of `{set}`; database sha256 `{}` ({} units){}; MiniLM `{}`{}; set-up {:.1} s.\n\n",
+        "{items} items of `{set}`{selection}; database sha256 `{}` ({} units){}; MiniLM `{}`{}; set-up {:.1} s.\n\n",
         info.db_sha256,
         info.db_units,
         info.db_no_curated_sha256
