@@ -464,7 +464,8 @@ pub fn audit(
                     continue;
                 };
                 let rerun =
-                    match cloud_agent::ground(producer, &grounder.grounder, &csg_assets, complaint) {
+                    match cloud_agent::ground(producer, &grounder.grounder, &csg_assets, complaint)
+                    {
                         Ok(target) => codec::content(&target),
                         Err(report) => codec::content(report.as_ref()),
                     };

@@ -85,8 +85,8 @@ pub fn ground(
                 ErrorCause::Stage,
                 e.to_string(),
             )
-                .in_stage("csg")
-                .at_field("text"),
+            .in_stage("csg")
+            .at_field("text"),
         )),
     }
 }

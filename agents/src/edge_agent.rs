@@ -330,7 +330,8 @@ pub async fn run(
         state.pending.remove(&session);
         let (b, s) = (bus.clone(), stages.clone());
         let t = target.clone();
-        let computed = tokio::task::spawn_blocking(move || s.run(b.producer(), &observation, &t)).await?;
+        let computed =
+            tokio::task::spawn_blocking(move || s.run(b.producer(), &observation, &t)).await?;
         match computed {
             Ok(out) => match outputs.publish_all(&out).await {
                 Ok(()) => {
@@ -374,7 +375,12 @@ struct RosCamera {
 
 impl RosCamera {
     async fn subscribe(bus: &Bus, keys: RosCameraKeys) -> anyhow::Result<Self> {
-        tracing::info!(color = keys.color, depth = keys.depth, info = keys.info, "ROS 2 camera");
+        tracing::info!(
+            color = keys.color,
+            depth = keys.depth,
+            info = keys.info,
+            "ROS 2 camera"
+        );
         Ok(Self {
             color: bus.subscribe_raw(&keys.color).await?,
             depth: bus.subscribe_raw(&keys.depth).await?,
@@ -395,7 +401,11 @@ impl RosCamera {
             self.refused += 1;
             // A camera streams: log the first refusal, then every hundredth.
             if self.refused % 100 == 1 {
-                tracing::warn!(key, refused = self.refused, "ROS camera sample refused: {e}");
+                tracing::warn!(
+                    key,
+                    refused = self.refused,
+                    "ROS camera sample refused: {e}"
+                );
             }
         }
         Some(())
@@ -403,18 +413,16 @@ impl RosCamera {
 
     /// Publishes the latest frame as the `CameraFrame` of `route`, when it is younger than
     /// `max_age`; the agent's own camera subscriber then observes it.
-    async fn frame_for(
-        &self,
-        bus: &Bus,
-        route: &Route,
-        max_age: Duration,
-    ) -> anyhow::Result<()> {
+    async fn frame_for(&self, bus: &Bus, route: &Route, max_age: Duration) -> anyhow::Result<()> {
         let Some(captured) = self.latest.latest_ns() else {
             return Ok(());
         };
         let age = Duration::from_nanos(same_schemas::now_ns().saturating_sub(captured));
         if age > max_age {
-            tracing::warn!(age_s = age.as_secs_f64(), "the ROS camera's latest frame is stale");
+            tracing::warn!(
+                age_s = age.as_secs_f64(),
+                "the ROS camera's latest frame is stale"
+            );
             return Ok(());
         }
         match self.latest.frame(bus.envelope(route.clone(), [])) {

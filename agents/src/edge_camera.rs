@@ -22,7 +22,7 @@ use serde::Deserialize;
 /// topic without its leading `/`, under the bridge's namespace if it has one. For a
 /// RealSense driver: `camera/color/image_raw`, `camera/aligned_depth_to_color/image_raw`,
 /// `camera/color/camera_info`.
-#[derive(Debug, Clone, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RosCameraKeys {
     /// `sensor_msgs/msg/Image`, colour (`rgb8`, `bgr8` or `mono8`).
@@ -34,6 +34,10 @@ pub struct RosCameraKeys {
     /// The largest difference between the colour and depth stamps of one frame, seconds.
     #[serde(default = "default_max_skew_s")]
     pub max_skew_s: f64,
+    /// True for a simulated camera (Gazebo, Isaac Sim): its frames and everything computed
+    /// from them are labelled synthetic.
+    #[serde(default)]
+    pub synthetic: bool,
 }
 
 fn default_max_skew_s() -> f64 {
@@ -112,11 +116,21 @@ impl RosCameraAssembler {
     pub fn frame(&self, envelope: Envelope) -> Option<Result<CameraFrame, RosCameraError>> {
         self.latest_ns()?;
         let (color, depth, info) = self.triple()?;
-        Some(ros_camera::camera_frame(envelope, color, depth, info, false))
+        Some(ros_camera::camera_frame(
+            envelope,
+            color,
+            depth,
+            info,
+            self.keys.synthetic,
+        ))
     }
 
     fn triple(&self) -> Option<(&Image, &Image, &CameraInfo)> {
-        Some((self.color.as_ref()?, self.depth.as_ref()?, self.info.as_ref()?))
+        Some((
+            self.color.as_ref()?,
+            self.depth.as_ref()?,
+            self.info.as_ref()?,
+        ))
     }
 }
 
@@ -131,7 +145,7 @@ impl CameraFront {
     /// without a camera model when they have not been fetched: frames are then refused with
     /// an error that says so. A model that is there but does not load is an error.
     pub fn load(models_dir: &Path) -> anyhow::Result<Self> {
-        let dir = models_dir.join(same_edge::camera::observer::MODEL_DIR_NAME);
+        let dir = models_dir.join(same_edge::camera::MODEL_DIR_NAME);
         if !dir.exists() {
             tracing::warn!(
                 dir = %dir.display(),
@@ -153,9 +167,10 @@ impl CameraFront {
         producer: &Producer,
         frame: CameraFrame,
     ) -> Result<BodyObservation, Box<ErrorReport>> {
+        let input_envelope = frame.envelope.clone();
         let refuse = |cause, text: String| {
             Box::new(
-                ErrorReport::answering(&frame.envelope, producer.clone(), cause, text)
+                ErrorReport::answering(&input_envelope, producer.clone(), cause, text)
                     .in_stage("camera"),
             )
         };
@@ -191,6 +206,7 @@ mod tests {
             depth: "camera/aligned_depth_to_color/image_raw".into(),
             info: "camera/color/camera_info".into(),
             max_skew_s: default_max_skew_s(),
+            synthetic: false,
         }
     }
 
@@ -248,8 +264,10 @@ mod tests {
     fn a_bad_sample_is_refused_and_keeps_the_last_good_one() {
         let mut a = RosCameraAssembler::new(keys());
         let t = 1_700_000_000_000_000_000;
-        a.take(RosPart::Color, &image("rgb8", 3, t)).expect("colour");
-        a.take(RosPart::Depth, &image("16UC1", 2, t)).expect("depth");
+        a.take(RosPart::Color, &image("rgb8", 3, t))
+            .expect("colour");
+        a.take(RosPart::Depth, &image("16UC1", 2, t))
+            .expect("depth");
         a.take(RosPart::Info, &info()).expect("info");
         assert!(a.take(RosPart::Color, &[0, 1, 0, 0, 9]).is_err());
         assert_eq!(a.latest_ns(), Some(t));

@@ -10,10 +10,9 @@ use same_edge::body::BodyModel;
 use same_edge::body::fit::{FitOptions, fit_keypoints};
 use same_schemas::{
     AnatomyState, AssetKind, AssetRef, BodyObservation, BodyState, Envelope, Frame, GroundedTarget,
-    Producer, ProbeInitialization, SCHEMA_VERSION, StageLatency, Transform,
+    ProbeInitialization, Producer, SCHEMA_VERSION, StageLatency, Transform,
 };
 use serde::Deserialize;
-
 
 /// Why a stage refused its input.
 #[derive(Debug, thiserror::Error)]

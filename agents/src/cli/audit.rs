@@ -42,7 +42,8 @@ pub async fn run(args: Args) -> anyhow::Result<ExitCode> {
         bed_config: args.bed_config,
     };
     let file = args.file.clone();
-    let report = tokio::task::spawn_blocking(move || audit::audit(&file, &producer, &options)).await??;
+    let report =
+        tokio::task::spawn_blocking(move || audit::audit(&file, &producer, &options)).await??;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {

@@ -5,13 +5,11 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
+use super::phantoms;
 use anyhow::Context as _;
-use same_edge::ari::eval::report::{self, DocumentMeta};
+use same_edge::ari::eval::report;
 use same_edge::ari::eval::{Protocol, run};
-use same_edge::ari::instantiate::PRIOR_V2_MANIFEST;
-use same_edge::ari::prior::sha256_hex;
 use same_edge::ari::recipe;
-use same_edge::ati::eval::cohort;
 
 /// Options of `same eval ari`.
 #[derive(Debug, clap::Args)]
@@ -47,37 +45,13 @@ pub fn run_ari(args: &AriArgs) -> anyhow::Result<ExitCode> {
         seed: args.seed,
         ..Protocol::default()
     };
-    let icrp = args.data.join("icrp110");
-    eprintln!("importing {} (ICRP AM, AF)", icrp.display());
-    let t = Instant::now();
-    let reals = cohort::load_icrp(&icrp)?;
-    let import_s = t.elapsed().as_secs_f64();
-    let out = run(&reals, &protocol, |step| eprintln!("{step}"))?;
-    let total_s = start.elapsed().as_secs_f64();
-
-    let mut data = Vec::new();
-    for name in ["AM.nii.gz", "AF.nii.gz", "labels.tsv"] {
-        let p = icrp.join(name);
-        let bytes = std::fs::read(&p).with_context(|| format!("{}", p.display()))?;
-        data.push((format!("icrp110/{name}"), sha256_hex(&bytes)));
-    }
-    let manifest: serde_json::Value = serde_json::from_str(PRIOR_V2_MANIFEST)?;
-    let meta = DocumentMeta {
-        command: format!(
-            "same eval ari --virtual {} --virtual-training {} --seed {}{}",
-            args.virtual_per_subject,
-            args.virtual_training,
-            args.seed,
-            args.report
-                .as_ref()
-                .map(|p| format!(" --report {}", p.display()))
-                .unwrap_or_default()
-        ),
-        data,
-        committed_prior_sha256: manifest["sha256"].as_str().unwrap_or("?").to_owned(),
-        import_s,
-        total_s,
-    };
+    let phantoms = phantoms::import(&args.data)?;
+    let out = run(&phantoms.subjects, &protocol, |step| eprintln!("{step}"))?;
+    let command = format!(
+        "same eval ari --virtual {} --virtual-training {} --seed {}",
+        args.virtual_per_subject, args.virtual_training, args.seed
+    );
+    let meta = phantoms.meta(command, args.report.as_ref(), start)?;
     let md = report::document(&out, &meta);
     print!("{md}");
     if let Some(path) = &args.report {

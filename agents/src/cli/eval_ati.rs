@@ -6,11 +6,10 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use anyhow::Context as _;
-use same_edge::ari::instantiate::PRIOR_V2_MANIFEST;
-use same_edge::ari::prior::sha256_hex;
 use same_edge::ati::eval::cohort;
-use same_edge::ati::eval::report::DocumentMeta;
 use same_edge::ati::eval::{Protocol, report};
+
+use super::phantoms;
 
 /// Options of `same eval ati`.
 #[derive(Debug, clap::Args)]
@@ -41,37 +40,13 @@ pub fn run(args: &AtiArgs) -> anyhow::Result<ExitCode> {
         seed: args.seed,
         ..Protocol::default()
     };
-    let icrp = args.data.join("icrp110");
-    let t = Instant::now();
-    eprintln!("importing {} (ICRP AM, AF)", icrp.display());
-    let reals = cohort::load_icrp(&icrp)?;
-    let import_s = t.elapsed().as_secs_f64();
-    let run = cohort::run(&reals, &protocol, |step| eprintln!("{step}"))?;
-    let total_s = start.elapsed().as_secs_f64();
-
-    let mut data = Vec::new();
-    for name in ["AM.nii.gz", "AF.nii.gz", "labels.tsv"] {
-        let p = icrp.join(name);
-        let bytes = std::fs::read(&p).with_context(|| format!("{}", p.display()))?;
-        data.push((format!("icrp110/{name}"), sha256_hex(&bytes)));
-    }
-    let manifest: serde_json::Value = serde_json::from_str(PRIOR_V2_MANIFEST)?;
-    let meta = DocumentMeta {
-        command: format!(
-            "same eval ati --trials {} --virtual-trials {} --seed {}{}",
-            args.trials,
-            args.virtual_trials,
-            args.seed,
-            args.report
-                .as_ref()
-                .map(|p| format!(" --report {}", p.display()))
-                .unwrap_or_default()
-        ),
-        data,
-        committed_prior_sha256: manifest["sha256"].as_str().unwrap_or("?").to_owned(),
-        import_s,
-        total_s,
-    };
+    let phantoms = phantoms::import(&args.data)?;
+    let run = cohort::run(&phantoms.subjects, &protocol, |step| eprintln!("{step}"))?;
+    let command = format!(
+        "same eval ati --trials {} --virtual-trials {} --seed {}",
+        args.trials, args.virtual_trials, args.seed
+    );
+    let meta = phantoms.meta(command, args.report.as_ref(), start)?;
     let md = report::document(&run, &protocol, &meta);
     print!("{md}");
     if let Some(path) = &args.report {

@@ -18,6 +18,7 @@ pub mod ground;
 mod inspect;
 mod models;
 mod observe;
+mod phantoms;
 mod probe;
 mod publish;
 mod record;

@@ -7,7 +7,7 @@
 //! pose, whose loss leaves a patient's session unanswered. So every pipeline message is put
 //! with `Block` (the publisher waits for room, back-pressure travels to the sender, nothing is
 //! lost), and only the high-rate, superseded-by-the-next kinds (`camera`, `status`) may drop.
-//! Everything is reliable.
+//! Everything is reliable, at one priority, so that no kind overtakes another.
 //!
 //! Back-pressure ends at the receiving agent's bounded work queue, which refuses with a
 //! `busy` `ErrorReport` rather than growing (the cloud agent's `--queue`), and at the typed
@@ -24,38 +24,40 @@ pub struct Qos {
     pub priority: Priority,
 }
 
+/// The one priority of every SAMe sample. Zenoh keeps a publisher's order only within a
+/// priority, and order matters (an observation before the target that uses it, a recording
+/// in the order things happened), so no kind overtakes another.
+pub const PRIORITY: Priority = Priority::DataHigh;
+
 /// The quality of service of `kind`.
 pub fn of_kind(kind: MessageKind) -> Qos {
     use MessageKind as K;
-    match kind {
+    let congestion = match kind {
         // Superseded by the next sample: drop rather than stall the pipeline behind them.
-        K::Camera => Qos {
-            congestion: CongestionControl::Drop,
-            priority: Priority::DataLow,
-        },
-        K::Status => Qos {
-            congestion: CongestionControl::Drop,
-            priority: Priority::Background,
-        },
-        // What the robot acts on, and the operator's commands, go first.
-        K::ProbeInit | K::Command | K::Error => Qos {
-            congestion: CongestionControl::Block,
-            priority: Priority::InteractiveHigh,
-        },
-        K::Complaint | K::Target | K::Observation | K::Body | K::Anatomy | K::Outcome => Qos {
-            congestion: CongestionControl::Block,
-            priority: Priority::DataHigh,
-        },
+        K::Camera | K::Status => CongestionControl::Drop,
+        K::Complaint
+        | K::Target
+        | K::Observation
+        | K::Body
+        | K::Anatomy
+        | K::ProbeInit
+        | K::Command
+        | K::Outcome
+        | K::Error => CongestionControl::Block,
+    };
+    Qos {
+        congestion,
+        priority: PRIORITY,
     }
 }
 
-/// The quality of service of a sample put on `key`: its kind's, or Zenoh's defaults for a
-/// key outside SAMe's grammar.
+/// The quality of service of a sample put on `key`: its kind's, or Zenoh's default
+/// congestion control for a key outside SAMe's grammar.
 pub fn of_key(key: &str) -> Qos {
     MessageKey::parse(key).map_or(
         Qos {
             congestion: CongestionControl::default(),
-            priority: Priority::default(),
+            priority: PRIORITY,
         },
         |k| of_kind(k.kind),
     )

@@ -78,8 +78,8 @@ impl ErrorReport {
         cause: ErrorCause,
         text: impl Into<String>,
     ) -> Self {
-        let envelope = Envelope::new(input.route.clone(), producer)
-            .with_parents([input.message_id.clone()]);
+        let envelope =
+            Envelope::new(input.route.clone(), producer).with_parents([input.message_id.clone()]);
         Self::about(envelope, cause, input.message_id.clone(), text)
     }
 

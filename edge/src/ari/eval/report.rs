@@ -256,18 +256,7 @@ pub fn document(run: &AriEvalRun, meta: &DocumentMeta) -> String {
         pr.lambda,
         1e3 * pr.inclusion_tolerance_m
     );
-    let _ = write!(md, "* Timings: import {:.1} s", meta.import_s);
-    for (label, d) in &run.timings {
-        let _ = write!(md, "; {label} {:.1} s", d.as_secs_f64());
-    }
-    let _ = writeln!(
-        md,
-        "; total {:.1} s (dev profile, shared 2-core machine).",
-        meta.total_s
-    );
-    if !run.skipped.is_empty() {
-        let _ = writeln!(md, "* Skipped: {}.", run.skipped.join("; "));
-    }
+    meta.write_timings(&mut md, &run.timings, &run.skipped);
     let _ = writeln!(md, "\n## Results\n");
     md.push_str(&tables(run));
     md.push_str(NOTES);

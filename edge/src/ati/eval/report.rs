@@ -21,6 +21,30 @@ pub struct DocumentMeta {
     pub total_s: f64,
 }
 
+impl DocumentMeta {
+    /// The report's timings line (the import, each `timings` step, the total) and what was
+    /// skipped, as Markdown list items.
+    pub fn write_timings(
+        &self,
+        md: &mut String,
+        timings: &[(String, std::time::Duration)],
+        skipped: &[String],
+    ) {
+        let _ = write!(md, "* Timings: import {:.1} s", self.import_s);
+        for (label, d) in timings {
+            let _ = write!(md, "; {label} {:.1} s", d.as_secs_f64());
+        }
+        let _ = writeln!(
+            md,
+            "; total {:.1} s (dev profile, shared 2-core machine).",
+            self.total_s
+        );
+        if !skipped.is_empty() {
+            let _ = writeln!(md, "* Skipped: {}.", skipped.join("; "));
+        }
+    }
+}
+
 /// The whole `docs/results/ati.md`: command, inputs and asset hashes, protocol, timings and
 /// the [`tables`].
 pub fn document(run: &EvalRun, protocol: &Protocol, meta: &DocumentMeta) -> String {
@@ -81,18 +105,7 @@ pub fn document(run: &EvalRun, protocol: &Protocol, meta: &DocumentMeta) -> Stri
         protocol.trials_real,
         protocol.trials_virtual
     );
-    let _ = write!(md, "* Timings: import {:.1} s", meta.import_s);
-    for (label, d) in &run.timings {
-        let _ = write!(md, "; {label} {:.1} s", d.as_secs_f64());
-    }
-    let _ = writeln!(
-        md,
-        "; total {:.1} s (dev profile, shared 2-core machine).",
-        meta.total_s
-    );
-    if !run.skipped.is_empty() {
-        let _ = writeln!(md, "* Skipped: {}.", run.skipped.join("; "));
-    }
+    meta.write_timings(&mut md, &run.timings, &run.skipped);
     let _ = writeln!(md, "\n## Results\n");
     md.push_str(&tables(&run.records, protocol));
     md.push_str(NOTES);
