@@ -223,21 +223,18 @@ async fn a_stalled_subscriber_reports_what_it_drops_and_blocks_nothing() {
     tokio::time::sleep(Duration::from_millis(300)).await;
 
     let route = examples::route();
-    let all = examples::all(&route);
-    let template = all
-        .iter()
-        .find_map(|m| match m {
-            AnyMessage::Complaint(c) => Some(c.clone()),
-            _ => None,
-        })
-        .expect("a complaint example");
-    let outcome = all
-        .iter()
-        .find_map(|m| match m {
-            AnyMessage::Outcome(o) => Some(o.clone()),
-            _ => None,
-        })
-        .expect("an outcome example");
+    let example = |kind| {
+        examples::all(&route)
+            .into_iter()
+            .find(|m| m.kind() == kind)
+            .expect("an example of every kind")
+    };
+    let AnyMessage::Complaint(template) = example(MessageKind::Complaint) else {
+        unreachable!("a complaint")
+    };
+    let AnyMessage::Outcome(outcome) = example(MessageKind::Outcome) else {
+        unreachable!("an outcome")
+    };
     let extra = 20;
     let mut ids = std::collections::BTreeSet::new();
     for _ in 0..SUBSCRIBER_QUEUE + extra {

@@ -203,23 +203,20 @@ impl Bus {
         &self,
         keyexpr: &str,
     ) -> Result<TypedSubscriber<T>, BusError> {
-        let (queue, rx) = self.queue(keyexpr);
-        let sub = self
-            .session
-            .declare_subscriber(keyexpr)
-            .callback(queue)
-            .await
-            .map_err(zenoh_err("declare subscriber", keyexpr))?;
+        let (sub, samples) = self.declare_queued(keyexpr).await?;
         Ok(TypedSubscriber {
             _source: Source::Plain(sub),
-            samples: tokio::sync::Mutex::new(rx),
+            samples,
             bus: self.clone(),
             _message: PhantomData,
         })
     }
 
-    /// Subscribes to raw payloads on any key expression: for CDR from a ROS 2 bridge.
-    pub async fn subscribe_raw(&self, keyexpr: &str) -> Result<RawSubscriber, BusError> {
+    /// A plain subscriber on `keyexpr` feeding a bounded queue, and the queue's reading end.
+    async fn declare_queued(
+        &self,
+        keyexpr: &str,
+    ) -> Result<(Subscriber<()>, tokio::sync::Mutex<mpsc::Receiver<Sample>>), BusError> {
         let (queue, rx) = self.queue(keyexpr);
         let sub = self
             .session
@@ -227,9 +224,15 @@ impl Bus {
             .callback(queue)
             .await
             .map_err(zenoh_err("declare subscriber", keyexpr))?;
+        Ok((sub, tokio::sync::Mutex::new(rx)))
+    }
+
+    /// Subscribes to raw payloads on any key expression: for CDR from a ROS 2 bridge.
+    pub async fn subscribe_raw(&self, keyexpr: &str) -> Result<RawSubscriber, BusError> {
+        let (sub, samples) = self.declare_queued(keyexpr).await?;
         Ok(RawSubscriber {
             _source: sub,
-            samples: tokio::sync::Mutex::new(rx),
+            samples,
         })
     }
 

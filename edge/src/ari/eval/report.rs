@@ -215,20 +215,7 @@ pub fn tables(run: &AriEvalRun) -> String {
 /// The whole `docs/results/ari.md`.
 pub fn document(run: &AriEvalRun, meta: &DocumentMeta) -> String {
     let mut md = String::new();
-    let _ = writeln!(
-        md,
-        "# ARI evaluation\n\nProduced by `{}` (every number below comes from that command). \
-         Rows and columns marked *virtual* are **synthetic** subjects.\n",
-        meta.command
-    );
-    let _ = writeln!(md, "## Inputs and assets\n");
-    for (file, sha) in &meta.data {
-        let _ = writeln!(md, "* Data `{file}`: sha256 `{sha}`.");
-    }
-    let _ = writeln!(
-        md,
-        "* ICRP, 2009. Adult Reference Computational Phantoms. ICRP Publication 110. Ann. ICRP 39 (2)."
-    );
+    meta.write_header(&mut md, "ARI evaluation");
     let _ = writeln!(
         md,
         "* Committed prior `ari_prior_v2.json` sha256 `{}` (not scored: it has seen every subject; each fold trains its own prior with the committed recipe, `edge/src/ari/recipe.rs`).",

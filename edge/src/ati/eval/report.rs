@@ -22,6 +22,25 @@ pub struct DocumentMeta {
 }
 
 impl DocumentMeta {
+    /// The report's title, its provenance line (the command) and the input files' hashes
+    /// with the phantoms' citation.
+    pub fn write_header(&self, md: &mut String, title: &str) {
+        let _ = writeln!(
+            md,
+            "# {title}\n\nProduced by `{}` (every number below comes from that command). \
+             Rows and columns marked *virtual* are **synthetic** subjects.\n",
+            self.command
+        );
+        let _ = writeln!(md, "## Inputs and assets\n");
+        for (file, sha) in &self.data {
+            let _ = writeln!(md, "* Data `{file}`: sha256 `{sha}`.");
+        }
+        let _ = writeln!(
+            md,
+            "* ICRP, 2009. Adult Reference Computational Phantoms. ICRP Publication 110. Ann. ICRP 39 (2)."
+        );
+    }
+
     /// The report's timings line (the import, each `timings` step, the total) and what was
     /// skipped, as Markdown list items.
     pub fn write_timings(
@@ -49,20 +68,7 @@ impl DocumentMeta {
 /// the [`tables`].
 pub fn document(run: &EvalRun, protocol: &Protocol, meta: &DocumentMeta) -> String {
     let mut md = String::new();
-    let _ = writeln!(
-        md,
-        "# ATI evaluation (simulated)\n\nProduced by `{}` (every number below comes from that \
-         command). Rows and columns marked *virtual* are **synthetic** subjects.\n",
-        meta.command
-    );
-    let _ = writeln!(md, "## Inputs and assets\n");
-    for (file, sha) in &meta.data {
-        let _ = writeln!(md, "* Data `{file}`: sha256 `{sha}`.");
-    }
-    let _ = writeln!(
-        md,
-        "* ICRP, 2009. Adult Reference Computational Phantoms. ICRP Publication 110. Ann. ICRP 39 (2)."
-    );
+    meta.write_header(&mut md, "ATI evaluation (simulated)");
     let _ = writeln!(
         md,
         "* Committed prior `ari_prior_v2.json` sha256 `{}` (not used for the tables: every split trains its own prior, below, with the committed training recipe).",
