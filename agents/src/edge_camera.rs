@@ -183,10 +183,8 @@ impl CameraFront {
             ));
         };
         let envelope = Envelope::new(frame.envelope.route.clone(), producer.clone());
-        let frame = Arc::new(frame);
-        let input = frame.clone();
         let observed =
-            tokio::task::spawn_blocking(move || observer.observe(&input, envelope)).await;
+            tokio::task::spawn_blocking(move || observer.observe(&frame, envelope)).await;
         match observed {
             Ok(Ok(observation)) => Ok(observation),
             Ok(Err(e)) => Err(refuse(ErrorCause::Stage, e.to_string())),

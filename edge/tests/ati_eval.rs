@@ -3,13 +3,11 @@
 //! seeded trials, fan scans, tables) on two small **synthetic** voxel phantoms, in seconds.
 //! The full evaluation on the ICRP phantoms is `same eval ati` (see `docs/results/ati.md`).
 
-use nalgebra::{Matrix3, Point3, Vector3};
-use same_edge::ari::import::labels::{LabelTable, TableKind};
+mod eval_support;
+
+use nalgebra::{Matrix3, Vector3};
 use same_edge::ari::import::volume::{Affine, LabelVolume};
-use same_edge::ari::import::{ImportConfig, volume_subject};
-use same_edge::ari::skeleton::{Joint, PartialSkeleton};
 use same_edge::ati::eval::cohort::{RealSubject, run};
-use same_edge::ati::eval::phantom::Phantom;
 use same_edge::ati::eval::{Arm, Protocol, report};
 use same_schemas::{LocationKey, OrganKey};
 
@@ -98,24 +96,7 @@ fn phantom_labels(s: f64) -> LabelVolume {
 }
 
 fn subject(id: &str, s: f64) -> RealSubject {
-    let table = LabelTable::parse(TABLE, TableKind::Icrp).expect("table");
-    let volume = phantom_labels(s);
-    let config = ImportConfig {
-        voxel_m: VOXEL_M,
-        ..ImportConfig::default()
-    };
-    let mut subject = volume_subject(id, &volume, &table, &config).expect("import");
-    let mut k = PartialSkeleton::default();
-    k.set(Joint::LeftHip, Point3::new(0.09, -0.05, 0.0) * s);
-    k.set(Joint::RightHip, Point3::new(-0.09, -0.05, 0.0) * s);
-    k.set(Joint::LeftShoulder, Point3::new(0.14, 0.62, -0.02) * s);
-    k.set(Joint::RightShoulder, Point3::new(-0.14, 0.62, -0.02) * s);
-    k.set(Joint::Neck, Point3::new(0.0, 0.68, -0.05) * s);
-    subject.skeleton = k;
-    RealSubject {
-        phantom: Phantom::new(volume, &table).expect("phantom"),
-        subject,
-    }
+    eval_support::toy_subject(id, phantom_labels(s), TABLE, VOXEL_M, s)
 }
 
 #[test]

@@ -3,16 +3,22 @@
 //! outward normals. No Zenoh here; the edge agent calls [`Observer`]:
 //!
 //! ```no_run
-//! # fn main() -> Result<(), same_edge::camera::CameraError> {
-//! # let frame: same_schemas::CameraFrame = todo!();
-//! # let envelope: same_schemas::Envelope = todo!();
-//! # let models_dir = std::path::PathBuf::from("models");
-//! use same_edge::camera::{MODEL_DIR_NAME, Observer};
-//! // Once: `<models>/blazepose` (`$SAME_MODELS_DIR`, else `~/.cache/same/models`).
-//! let observer = Observer::load(&models_dir.join(MODEL_DIR_NAME))?;
-//! // Per received frame: a `BodyObservation` in `camera`.
-//! let observation = observer.observe(&frame, envelope)?;
-//! # Ok(()) }
+//! use std::path::Path;
+//!
+//! use same_edge::camera::{CameraError, MODEL_DIR_NAME, Observer};
+//! use same_schemas::{BodyObservation, CameraFrame, Envelope};
+//!
+//! /// The observations of received `frames`, each in the envelope that `envelope` gives it.
+//! fn observe_all(
+//!     models_dir: &Path,
+//!     frames: &[CameraFrame],
+//!     envelope: impl Fn(&CameraFrame) -> Envelope,
+//! ) -> Result<Vec<BodyObservation>, CameraError> {
+//!     // Once: `<models>/blazepose` (`$SAME_MODELS_DIR`, else `~/.cache/same/models`).
+//!     let observer = Observer::load(&models_dir.join(MODEL_DIR_NAME))?;
+//!     // Per received frame: a `BodyObservation` in `camera`.
+//!     frames.iter().map(|f| observer.observe(f, envelope(f))).collect()
+//! }
 //! ```
 //!
 //! The stages: [`tflite`] reads the `.tflite` models and runs them on candle; [`blazepose`]
