@@ -17,6 +17,26 @@ fn unsupported(what: &str, storage: &ImageData) -> CameraError {
     })
 }
 
+/// The size of a raw image, once its byte count fits it; else the error `kind` makes of
+/// the mismatch.
+fn raw_size(
+    encoding: PixelEncoding,
+    width: u32,
+    height: u32,
+    bytes: &[u8],
+    kind: fn(String) -> CameraError,
+) -> Result<(usize, usize), CameraError> {
+    let (w, h) = (width as usize, height as usize);
+    let need = w * h * encoding.bytes_per_pixel();
+    if bytes.len() != need {
+        return Err(kind(format!(
+            "{} bytes for {w}x{h} {encoding:?} (expected {need})",
+            bytes.len()
+        )));
+    }
+    Ok((w, h))
+}
+
 /// The colour image of `data`.
 pub fn colour(data: &ImageData) -> Result<RgbImage, CameraError> {
     match data {
@@ -26,14 +46,7 @@ pub fn colour(data: &ImageData) -> Result<RgbImage, CameraError> {
             height,
             data,
         } => {
-            let (w, h) = (*width as usize, *height as usize);
-            let need = w * h * encoding.bytes_per_pixel();
-            if data.0.len() != need {
-                return Err(CameraError::Image(format!(
-                    "{} bytes for {w}x{h} {encoding:?} (expected {need})",
-                    data.0.len()
-                )));
-            }
+            let (w, h) = raw_size(*encoding, *width, *height, &data.0, CameraError::Image)?;
             let rgb = match encoding {
                 PixelEncoding::Rgb8 => data.0.clone(),
                 PixelEncoding::Bgr8 => data
@@ -67,14 +80,7 @@ pub fn depth(data: &ImageData) -> Result<DepthImage, CameraError> {
             height,
             data,
         } => {
-            let (w, h) = (*width as usize, *height as usize);
-            let need = w * h * encoding.bytes_per_pixel();
-            if data.0.len() != need {
-                return Err(CameraError::Depth(format!(
-                    "{} bytes for {w}x{h} {encoding:?} (expected {need})",
-                    data.0.len()
-                )));
-            }
+            let (w, h) = raw_size(*encoding, *width, *height, &data.0, CameraError::Depth)?;
             match encoding {
                 PixelEncoding::Depth16Mm => {
                     let mm: Vec<u16> = data
