@@ -136,12 +136,12 @@ impl EdgeStages {
             )?,
             manifest_asset(
                 AssetKind::Prior,
-                same_edge::ari::instantiate::PRIOR_V2_MANIFEST,
+                same_edge::ari::instantiate::PRIOR_MANIFEST,
             )?,
         ];
         Ok(Self {
             model: BodyModel::committed()?,
-            prior: Prior::v2()?,
+            prior: Prior::committed()?,
             ati: Ati::default(),
             robot_base: None,
             assets,

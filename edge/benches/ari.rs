@@ -29,7 +29,7 @@ fn rest_skeleton() -> Skeleton {
 }
 
 fn bench(c: &mut Criterion) {
-    let prior = Prior::v2().expect("committed prior");
+    let prior = Prior::committed().expect("committed prior");
     let skeleton = rest_skeleton();
     let liver = OrganKey::new("liver").expect("organ key");
     let organs = prior.organs().count();

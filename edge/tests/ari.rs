@@ -1,5 +1,5 @@
 //! ARI end to end: the committed prior loads, matches its manifest and instantiates on the
-//! body model's rest rig; `build_prior_v2` (ignored: needs `data/anatomy`) regenerates it.
+//! body model's rest rig; `build_prior_v3` (ignored: needs `data/anatomy`) regenerates it.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -8,7 +8,7 @@ use nalgebra::{Matrix3, Point3, Vector3};
 use same_edge::ari::import::labels::{LabelTable, TableKind};
 use same_edge::ari::import::volume::{Affine, LabelVolume};
 use same_edge::ari::import::{ImportConfig, volume_subject};
-use same_edge::ari::instantiate::{PRIOR_V2, PRIOR_V2_MANIFEST};
+use same_edge::ari::instantiate::{PRIOR, PRIOR_MANIFEST};
 use same_edge::ari::prior::{self, PriorAsset, sha256_hex};
 use same_edge::ari::skeleton::{Joint, PartialSkeleton};
 use same_edge::ari::{AriError, Options, Prior, Skeleton};
@@ -17,19 +17,19 @@ use same_schemas::vocab::OrganKey;
 use same_schemas::{Frame, MacroParameters, Validate};
 
 fn manifest() -> serde_json::Value {
-    serde_json::from_str(PRIOR_V2_MANIFEST).expect("manifest is JSON")
+    serde_json::from_str(PRIOR_MANIFEST).expect("manifest is JSON")
 }
 
 #[test]
 fn committed_prior_matches_its_manifest() {
     let m = manifest();
-    assert_eq!(m["sha256"].as_str().unwrap(), sha256_hex(PRIOR_V2));
-    assert_eq!(m["bytes"].as_u64().unwrap(), PRIOR_V2.len() as u64);
-    assert!(PRIOR_V2.len() < 2_000_000);
-    let asset = PriorAsset::from_bytes(PRIOR_V2).unwrap();
+    assert_eq!(m["sha256"].as_str().unwrap(), sha256_hex(PRIOR));
+    assert_eq!(m["bytes"].as_u64().unwrap(), PRIOR.len() as u64);
+    assert!(PRIOR.len() < 2_000_000);
+    let asset = PriorAsset::from_bytes(PRIOR).unwrap();
     assert_eq!(
         asset.to_bytes().unwrap(),
-        PRIOR_V2,
+        PRIOR,
         "the asset is in canonical form"
     );
 }
@@ -52,7 +52,7 @@ fn rest_skeleton() -> Skeleton {
 
 #[test]
 fn prior_instantiates_valid_organs_on_the_body_model_fast() {
-    let prior = Prior::v2().unwrap();
+    let prior = Prior::committed().unwrap();
     let skeleton = rest_skeleton();
     let organs = prior.instantiate(&skeleton, Options { meshes: true });
     assert_eq!(organs.len(), prior.organs().count());
@@ -129,9 +129,57 @@ fn prior_instantiates_valid_organs_on_the_body_model_fast() {
     assert!(per_call.as_micros() < 1000);
 }
 
+/// The organ templates are the committed library's meshes (7-10k faces, one topology per
+/// organ), and the surface landmarks (depth 1: poles, dome) are vertices of the instantiated
+/// mesh, so they move with it.
+#[test]
+fn instantiated_organs_carry_the_template_topology_and_their_landmarks() {
+    use same_edge::ari::template::library::TemplateLibrary;
+    let prior = Prior::committed().unwrap();
+    let library = TemplateLibrary::committed().unwrap();
+    let skeleton = rest_skeleton();
+    for o in prior.instantiate(&skeleton, Options { meshes: true }) {
+        let mesh = o.mesh.as_ref().unwrap();
+        assert!(
+            (7000..=10_000).contains(&mesh.triangles.len()),
+            "{}: {} faces",
+            o.organ.as_str(),
+            mesh.triangles.len()
+        );
+        if let Some(t) = library.get(o.organ) {
+            assert_eq!(mesh.triangles, t.triangles, "{}", o.organ.as_str());
+        }
+        for l in &o.landmarks {
+            if ["upper_pole", "lower_pole", "dome", "hepatic_dome"].contains(&l.location.as_str()) {
+                let nearest = mesh
+                    .vertices
+                    .iter()
+                    .map(|v| {
+                        (0..3)
+                            .map(|a| (f64::from(v[a]) - l.position[a]).powi(2))
+                            .sum::<f64>()
+                            .sqrt()
+                    })
+                    .fold(f64::INFINITY, f64::min);
+                assert!(
+                    nearest < 1e-6,
+                    "{} {}: {nearest}",
+                    o.organ.as_str(),
+                    l.location.as_str()
+                );
+            }
+        }
+        let pole = |k: &str| o.landmarks.iter().find(|l| l.location.as_str() == k);
+        if let (Some(up), Some(down)) = (pole("upper_pole"), pole("lower_pole")) {
+            let acs = skeleton.acs();
+            assert!(acs.to_local(&up.position.into()).y > acs.to_local(&down.position.into()).y);
+        }
+    }
+}
+
 #[test]
 fn unknown_organ_and_bad_assets_are_typed_errors() {
-    let prior = Prior::v2().unwrap();
+    let prior = Prior::committed().unwrap();
     let stomach = OrganKey::new("stomach").unwrap();
     let err = prior.instantiate_organ(&rest_skeleton(), stomach, Options::default());
     assert!(matches!(err, Err(AriError::UnknownOrgan(_))));
@@ -156,7 +204,7 @@ fn degenerate_rigs_are_typed_errors() {
         Err(AriError::DegenerateRig(_))
     ));
     // A rig in the wrong frame, and one without the neck bone.
-    let prior = Prior::v2().unwrap();
+    let prior = Prior::committed().unwrap();
     let model = BodyModel::committed().unwrap();
     let shaped = model
         .shape(&MacroParameters {
@@ -232,12 +280,12 @@ fn data() -> PathBuf {
 
 /// Retrains the committed prior from `data/anatomy` through the library path of `same train
 /// prior` (the shipped cohort manifest, the committed recipe, no cache) and checks that it
-/// is bit-identical to `edge/assets/ari_prior_v2.json`; with `SAME_WRITE_PRIOR=1` it writes
+/// is bit-identical to `edge/assets/ari_prior_v3.json`; with `SAME_WRITE_PRIOR=1` it writes
 /// the asset and its manifest instead:
-/// `cargo test -p same-edge --test ari -- --ignored build_prior_v2 --nocapture`.
+/// `cargo test -p same-edge --test ari -- --ignored build_prior_v3 --nocapture`.
 #[test]
 #[ignore = "needs data/anatomy; minutes"]
-fn build_prior_v2() {
+fn build_prior_v3() {
     use same_edge::ari::recipe;
     use same_edge::ari::training::{TrainOptions, train_cohort};
     let options = TrainOptions {
@@ -260,11 +308,11 @@ fn build_prior_v2() {
     let bytes = trained.bytes;
     if std::env::var_os("SAME_WRITE_PRIOR").is_some() {
         let assets = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets");
-        std::fs::write(assets.join("ari_prior_v2.json"), &bytes).unwrap();
+        std::fs::write(assets.join("ari_prior_v3.json"), &bytes).unwrap();
         let manifest = serde_json::json!({
             "name": "ari_prior",
             "format_version": prior::FORMAT_VERSION,
-            "file": "ari_prior_v2.json",
+            "file": "ari_prior_v3.json",
             "bytes": bytes.len(),
             "sha256": sha256_hex(&bytes),
             "citation": prior::ICRP_CITATION,
@@ -273,11 +321,11 @@ fn build_prior_v2() {
         });
         let mut text = serde_json::to_string_pretty(&manifest).unwrap();
         text.push('\n');
-        std::fs::write(assets.join("ari_prior_v2.manifest.json"), text).unwrap();
+        std::fs::write(assets.join("ari_prior_v3.manifest.json"), text).unwrap();
     } else {
         assert_eq!(
             sha256_hex(&bytes),
-            sha256_hex(PRIOR_V2),
+            sha256_hex(PRIOR),
             "retraining reproduces the committed prior bit for bit"
         );
     }

@@ -237,7 +237,7 @@ fn full_eval_icrp() {
                     (format!("icrp110/{n}"), sha256_hex(&bytes))
                 })
                 .collect(),
-            committed_prior_sha256: sha256_hex(same_edge::ari::instantiate::PRIOR_V2),
+            committed_prior_sha256: sha256_hex(same_edge::ari::instantiate::PRIOR),
             import_s,
             total_s: t.elapsed().as_secs_f64(),
         };

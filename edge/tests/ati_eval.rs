@@ -161,7 +161,7 @@ fn smoke_eval_on_synthetic_phantoms() {
 #[test]
 #[ignore = "needs data/anatomy; minutes"]
 fn full_eval_icrp() {
-    use same_edge::ari::instantiate::PRIOR_V2_MANIFEST;
+    use same_edge::ari::instantiate::PRIOR_MANIFEST;
     use same_edge::ari::prior::sha256_hex;
     use same_edge::ati::eval::cohort::load_icrp;
     use same_edge::ati::eval::report::{DocumentMeta, document};
@@ -181,7 +181,7 @@ fn full_eval_icrp() {
             )
         })
         .collect();
-    let manifest: serde_json::Value = serde_json::from_str(PRIOR_V2_MANIFEST).unwrap();
+    let manifest: serde_json::Value = serde_json::from_str(PRIOR_MANIFEST).unwrap();
     let meta = DocumentMeta {
         command: "cargo test -p same-edge --test ati_eval -- --ignored full_eval_icrp (the library path of `same eval ati` with its defaults: --trials 20 --virtual-trials 5 --seed 20240110)".into(),
         data,

@@ -34,7 +34,7 @@ fn every_prior_target_of_the_default_body_lies_inside_its_skin() {
         normals: None,
     })
     .expect("the body model's skin is closed and outward");
-    let instance = Prior::v2()
+    let instance = Prior::committed()
         .expect("prior")
         .instantiate_rig(&posed.rig(), Options::default())
         .expect("instantiate");

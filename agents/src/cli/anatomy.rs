@@ -89,7 +89,7 @@ pub fn instantiate(input: &BodyInput) -> anyhow::Result<Instantiated> {
         (None, None) => anyhow::bail!("give --observation or --skin"),
     };
     let rig = fitted.posed_rig()?;
-    let prior = Prior::v2()?;
+    let prior = Prior::committed()?;
     let instance = prior.instantiate_rig(&rig, Options { meshes: true })?;
     let skeleton = Skeleton::from_rig(&rig)?;
     let (skin, skin_source) = match input_skin {

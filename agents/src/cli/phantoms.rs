@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::Context as _;
-use same_edge::ari::instantiate::PRIOR_V2_MANIFEST;
+use same_edge::ari::instantiate::PRIOR_MANIFEST;
 use same_edge::ari::prior::sha256_hex;
 use same_edge::ati::eval::cohort::{self, RealSubject};
 use same_edge::ati::eval::report::DocumentMeta;
@@ -48,7 +48,7 @@ impl Phantoms {
         report: Option<&PathBuf>,
         start: Instant,
     ) -> anyhow::Result<DocumentMeta> {
-        let manifest: serde_json::Value = serde_json::from_str(PRIOR_V2_MANIFEST)?;
+        let manifest: serde_json::Value = serde_json::from_str(PRIOR_MANIFEST)?;
         let report = report
             .map(|p| format!(" --report {}", p.display()))
             .unwrap_or_default();

@@ -27,6 +27,20 @@ pub struct Args {
 pub enum Asset {
     /// The ARI prior (organs, skeleton prior, keypoint baseline) from a cohort directory.
     Prior(PriorArgs),
+    /// The ARI organ templates (HuBMAP and TotalSegmentator meshes, remeshed) from
+    /// `data/anatomy`.
+    Templates(TemplatesArgs),
+}
+
+/// Options of `same train templates`.
+#[derive(Debug, clap::Args)]
+pub struct TemplatesArgs {
+    /// The `data/anatomy` folder (with `hubmap_vh_male/` and `totalsegmentator_example/`).
+    #[arg(long, default_value = "../shared/data/anatomy")]
+    pub anatomy: PathBuf,
+    /// Output file; the manifest is written beside it (`<stem>.manifest.json`).
+    #[arg(long, default_value = "edge/assets/ari_templates_v1.bin")]
+    pub out: PathBuf,
 }
 
 /// Options of `same train prior`.
@@ -57,7 +71,7 @@ pub struct PriorArgs {
     #[arg(long = "source")]
     pub sources: Vec<String>,
     /// Output file; the manifest is written beside it (`<stem>.manifest.json`).
-    #[arg(long, default_value = "edge/assets/ari_prior_v2.json")]
+    #[arg(long, default_value = "edge/assets/ari_prior_v3.json")]
     pub out: PathBuf,
     /// Registration cache folder (default `~/.cache/same/ari`).
     #[arg(long)]
@@ -77,7 +91,50 @@ fn default_cache() -> Option<PathBuf> {
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     match &args.asset {
         Asset::Prior(a) => run_prior(a),
+        Asset::Templates(a) => run_templates(a),
     }
+}
+
+fn run_templates(args: &TemplatesArgs) -> anyhow::Result<ExitCode> {
+    use same_edge::ari::template::library;
+    let started = Instant::now();
+    let built = library::build(&args.anatomy, |organ| eprintln!("remeshing {organ}"))?;
+    if let Some(parent) = args.out.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent).with_context(|| format!("{}", parent.display()))?;
+    }
+    std::fs::write(&args.out, &built.bytes)
+        .with_context(|| format!("writing {}", args.out.display()))?;
+    let mut manifest = built.manifest;
+    manifest.file = args
+        .out
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let stem = args
+        .out
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "ari_templates".into());
+    let manifest_path = args.out.with_file_name(format!("{stem}.manifest.json"));
+    let mut text = serde_json::to_string_pretty(&manifest)?;
+    text.push('\n');
+    std::fs::write(&manifest_path, text)
+        .with_context(|| format!("writing {}", manifest_path.display()))?;
+    for t in &manifest.templates {
+        println!(
+            "{:<20} {:<10} {:>5} vertices {:>5} faces",
+            t.organ, t.kind, t.vertices, t.faces
+        );
+    }
+    println!(
+        "wrote {} ({} bytes, sha256 {}) and {} in {:.1} s",
+        args.out.display(),
+        manifest.bytes,
+        manifest.sha256,
+        manifest_path.display(),
+        started.elapsed().as_secs_f64()
+    );
+    Ok(ExitCode::SUCCESS)
 }
 
 fn run_prior(args: &PriorArgs) -> anyhow::Result<ExitCode> {

@@ -2,10 +2,13 @@
 //! "Low-dimensional organ representation"): rotation `R_ik` (Kabsch), centroid displacement
 //! `Δc_ik` and anisotropic log-scale `ℓ_ik`, all in the subject's ACS.
 //!
-//! The paper aligns topology-consistent instances after a non-rigid template registration.
-//! Our cohort meshes share no topology, so correspondences come from rigid ICP: each template
-//! vertex is paired with its nearest instance vertex and Kabsch is re-solved until the RMSE
-//! settles. The rest follows the paper's equations:
+//! The paper aligns topology-consistent instances after a non-rigid template registration:
+//! [`decompose_registered`] takes such an instance (the template registered onto the
+//! subject by [`correspondence`](super::correspondence), one vertex per template vertex) and
+//! solves Kabsch on the known pairs. Without a registration ([`decompose`]: the bone groups,
+//! and the initialisation of the registration itself) correspondences come from rigid ICP:
+//! each template vertex is paired with its nearest instance vertex (a k-d tree) and Kabsch
+//! is re-solved until the RMSE settles. The rest follows the paper's equations:
 //!
 //! * Kabsch: `R, t = argmin ‖V_temp Rᵀ + t − V_inst‖_F` over paired rows;
 //! * `Δc = c(V_inst) − c(V_temp)`, `c` the vertex centroid;
@@ -14,6 +17,7 @@
 
 use nalgebra::{Matrix3, Point3, Rotation3, Vector3};
 
+use super::correspondence::KdTree;
 use super::error::AriError;
 
 /// `ε` of the scale ratio, metres.
@@ -91,19 +95,6 @@ pub fn subsample(points: &[Point3<f64>], max: usize) -> Vec<Point3<f64>> {
     points.iter().step_by(stride).copied().collect()
 }
 
-fn nearest<'a>(p: &Point3<f64>, candidates: &'a [Point3<f64>]) -> &'a Point3<f64> {
-    let mut best = &candidates[0];
-    let mut best_d = f64::INFINITY;
-    for c in candidates {
-        let d = (c - p).norm_squared();
-        if d < best_d {
-            best_d = d;
-            best = c;
-        }
-    }
-    best
-}
-
 /// Rigid ICP of `template` onto `instance`, started from the centroid offset; returns the
 /// transform and the RMSE of the final correspondences (metres).
 pub fn icp(template: &[Point3<f64>], instance: &[Point3<f64>]) -> Result<(Rigid, f64), AriError> {
@@ -119,12 +110,14 @@ pub fn icp(template: &[Point3<f64>], instance: &[Point3<f64>]) -> Result<(Rigid,
         rotation: Rotation3::identity(),
         translation: centroid(&s) - centroid(&t),
     };
+    let tree = KdTree::new(&s);
+    let nearest = |p: &Point3<f64>| tree.nearest(p).map_or(*p, |(i, _)| s[i]);
     let mut pairs = Vec::with_capacity(t.len());
     let mut previous = f64::INFINITY;
     let mut rmse = f64::INFINITY;
     for _ in 0..ICP_MAX_ITERATIONS {
         pairs.clear();
-        pairs.extend(t.iter().map(|p| *nearest(&rigid.apply(p), &s)));
+        pairs.extend(t.iter().map(|p| nearest(&rigid.apply(p))));
         rigid = kabsch(&t, &pairs)?;
         rmse = (t
             .iter()
@@ -153,9 +146,13 @@ pub fn correspondences(
 ) -> Result<Vec<Point3<f64>>, AriError> {
     let (rigid, _) = icp(template, instance)?;
     let s = subsample(instance, CORRESPONDENCE_POINTS);
+    let tree = KdTree::new(&s);
     Ok(template
         .iter()
-        .map(|p| *nearest(&rigid.apply(p), &s))
+        .map(|p| {
+            let q = rigid.apply(p);
+            tree.nearest(&q).map_or(q, |(i, _)| s[i])
+        })
         .collect())
 }
 
@@ -218,6 +215,41 @@ pub fn decompose(
     }
     Ok(Decomposition {
         delta_c: centroid(instance) - stats.centroid,
+        rotation: rigid.rotation,
+        log_scale: s.map(f64::ln),
+        rmse,
+    })
+}
+
+/// Decomposes a registered instance (one vertex per template vertex, in the subject's ACS)
+/// against the template: Kabsch on the known pairs, then the same `Δc` and `ℓ` as
+/// [`decompose`]; the RMSE is that of the rigid alignment of the pairs.
+pub fn decompose_registered(
+    template: &[Point3<f64>],
+    stats: &TemplateStats,
+    registered: &[Point3<f64>],
+) -> Result<Decomposition, AriError> {
+    let rigid = kabsch(template, registered)?;
+    let rmse = (template
+        .iter()
+        .zip(registered)
+        .map(|(p, q)| (rigid.apply(p) - q).norm_squared())
+        .sum::<f64>()
+        / template.len() as f64)
+        .sqrt();
+    let aligned: Vec<Point3<f64>> = registered
+        .iter()
+        .map(|v| rigid.rotation.inverse() * (v - rigid.translation))
+        .collect();
+    let s = axis_std(&aligned).component_div(&stats.std.add_scalar(SCALE_EPSILON_M));
+    if s.iter().any(|x| !(x.is_finite() && *x > 0.0)) {
+        return Err(AriError::Training {
+            organ: String::new(),
+            message: format!("degenerate registered instance: axis scales {s:?}"),
+        });
+    }
+    Ok(Decomposition {
+        delta_c: centroid(registered) - stats.centroid,
         rotation: rigid.rotation,
         log_scale: s.map(f64::ln),
         rmse,
@@ -317,6 +349,28 @@ pub(crate) mod tests {
         for (p, q) in template.iter().zip(&pairs) {
             assert!((r * p + shift - q).norm() < 1e-9);
         }
+    }
+
+    #[test]
+    fn a_registered_instance_gives_its_rotation_shift_and_scale() {
+        let (unit, _) = crate::ari::template::icosphere(3);
+        let axes = Vector3::new(0.08, 0.05, 0.03);
+        let template: Vec<_> = unit
+            .iter()
+            .map(|u| Point3::from(u.component_mul(&axes)))
+            .collect();
+        let stats = TemplateStats::of(&template);
+        let r = Rotation3::from_euler_angles(0.3, -0.2, 0.5);
+        let scale = Vector3::new(1.2, 0.9, 1.1);
+        let shift = Vector3::new(0.01, -0.02, 0.03);
+        let registered: Vec<_> = template
+            .iter()
+            .map(|p| r * Point3::from(p.coords.component_mul(&scale)) + shift)
+            .collect();
+        let d = decompose_registered(&template, &stats, &registered).unwrap();
+        assert!((d.rotation.matrix() - r.matrix()).norm() < 1e-9);
+        assert!((d.delta_c - shift).norm() < 1e-12);
+        assert!((d.log_scale - scale.map(f64::ln)).norm() < 1e-6);
     }
 
     #[test]

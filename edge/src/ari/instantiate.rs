@@ -4,10 +4,14 @@
 //! Per organ, with `x = φ(J_local)`, `Δĉ = f_pos(x)`, `ℓ̂ = f_scale(x)`, `ŝ = exp ℓ̂`, the
 //! template centroid `c̄` and the mean rotation `R̄`: a template point `v` maps to
 //! `v_local = R̄ ((v − c̄) ⊙ ŝ) + c̄ + Δĉ` (the paper's row form
-//! `((V − c̄) ⊙ ŝ) R̄ᵀ + c̄ + Δĉ`) and `v_world = o + A v_local` (`V_local R_ACS + o`). The
-//! centroid is `c̄ + Δĉ`; landmarks and the optional mesh are template points mapped the same
-//! way. Preparation (parsing, validation, matrix conversion) happens once in [`Prior`]; a
-//! call allocates only its output.
+//! `((V − c̄) ⊙ ŝ) R̄ᵀ + c̄ + Δĉ`) and `v_world = o + A v_local` (`V_local R_ACS + o`). For an
+//! organ, `v` runs over the mean local shape: the template (from the committed template
+//! library, placed in the reference ACS, or the parametric ellipsoid) displaced by the mean
+//! of the registered instances' canonical shapes ([`ShapeField`]). The centroid is
+//! `c̄ + Δĉ`; the landmarks are the points `c̄ + f (v_i − c̄)` of their carried template
+//! vertices `i`, and they and the optional mesh are mapped the same way. Preparation (parsing,
+//! the template library, validation, matrix conversion) happens once in [`Prior`]; a call
+//! allocates only its output.
 
 use nalgebra::{Matrix3, Point3, Rotation3, Vector3};
 use same_schemas::vocab::{LocationKey, OrganKey};
@@ -18,13 +22,15 @@ use super::features::JointSubset;
 use super::prior::{PriorAsset, StructureFit, sha256_hex};
 use super::regress::LinearModel;
 use super::skeleton::Skeleton;
+use super::template::library::TemplateLibrary;
 use crate::ati::baseline::KeypointModel;
 use crate::body::Acs;
 
-/// The committed prior asset (format version 2: organs and the skeleton prior) and its
-/// manifest.
-pub const PRIOR_V2: &[u8] = include_bytes!("../../assets/ari_prior_v2.json");
-pub const PRIOR_V2_MANIFEST: &str = include_str!("../../assets/ari_prior_v2.manifest.json");
+/// The committed prior asset (format version 3: organs on the committed templates and the
+/// skeleton prior), its file name and its manifest.
+pub const PRIOR: &[u8] = include_bytes!("../../assets/ari_prior_v3.json");
+pub const PRIOR_FILE: &str = "ari_prior_v3.json";
+pub const PRIOR_MANIFEST: &str = include_str!("../../assets/ari_prior_v3.manifest.json");
 
 /// The prepared regression and template of one structure (an organ or a bone group).
 struct StructureModel {
@@ -83,15 +89,16 @@ impl Placement<'_> {
 }
 
 impl StructureModel {
-    fn from_fit(name: &str, fit: &StructureFit) -> Result<Self, AriError> {
-        let n = fit.template_vertices.len();
-        if n == 0
-            || fit
-                .template_triangles
-                .iter()
-                .flatten()
-                .any(|&i| i as usize >= n)
-        {
+    /// The prepared model of a fit whose mesh (`V_temp^local`, or the mean local shape) is
+    /// `vertices` and `triangles`.
+    fn from_fit(
+        name: &str,
+        fit: &StructureFit,
+        vertices: Vec<Point3<f64>>,
+        triangles: Vec<[u32; 3]>,
+    ) -> Result<Self, AriError> {
+        let n = vertices.len();
+        if n == 0 || triangles.iter().flatten().any(|&i| i as usize >= n) {
             return Err(AriError::Asset(format!("{name}: invalid template")));
         }
         if fit.real_subjects == 0 {
@@ -105,8 +112,9 @@ impl StructureModel {
             .flatten()
             .chain(&fit.position.bias)
             .chain(&fit.scale.bias)
-            .chain(fit.template_vertices.iter().flatten())
-            .all(|x| x.is_finite());
+            .copied()
+            .chain(vertices.iter().flat_map(|p| p.iter().copied()))
+            .all(|x: f64| x.is_finite());
         if !finite {
             return Err(AriError::Asset(format!("{name}: non-finite coefficients")));
         }
@@ -120,12 +128,8 @@ impl StructureModel {
             sigma_dc: fit.sigma_dc,
             sigma2_pos: fit.sigma2_pos,
             sigma2_scale: fit.sigma2_scale,
-            vertices: fit
-                .template_vertices
-                .iter()
-                .map(|p| Point3::from(*p))
-                .collect(),
-            triangles: fit.template_triangles.clone(),
+            vertices,
+            triangles,
             real_subjects: fit.real_subjects,
         })
     }
@@ -208,32 +212,58 @@ fn check_rotation(organ: &str, r: &[[f64; 3]; 3]) -> Result<Rotation3<f64>, AriE
 }
 
 impl Prior {
-    /// The committed prior ([`PRIOR_V2`]).
-    pub fn v2() -> Result<Self, AriError> {
-        Self::from_bytes(PRIOR_V2)
+    /// The committed prior ([`PRIOR`]) on the committed template library.
+    pub fn committed() -> Result<Self, AriError> {
+        Self::from_bytes(PRIOR)
     }
 
-    /// Parses and validates an asset.
+    /// Parses and validates an asset trained on the committed template library.
     pub fn from_bytes(bytes: &[u8]) -> Result<Self, AriError> {
-        let asset = PriorAsset::from_bytes(bytes)?;
-        Self::from_asset(&asset, sha256_hex(bytes))
+        Self::from_bytes_with(bytes, &TemplateLibrary::committed()?)
     }
 
-    fn from_asset(asset: &PriorAsset, sha256: String) -> Result<Self, AriError> {
+    /// Parses and validates an asset trained on `library`.
+    pub fn from_bytes_with(bytes: &[u8], library: &TemplateLibrary) -> Result<Self, AriError> {
+        let asset = PriorAsset::from_bytes(bytes)?;
+        Self::from_asset(&asset, sha256_hex(bytes), library)
+    }
+
+    fn from_asset(
+        asset: &PriorAsset,
+        sha256: String,
+        library: &TemplateLibrary,
+    ) -> Result<Self, AriError> {
+        if asset.templates.sha256 != library.sha256() {
+            return Err(AriError::Asset(format!(
+                "the prior was trained on template library {} (sha256 {}), not on {}",
+                asset.templates.file,
+                asset.templates.sha256,
+                library.sha256()
+            )));
+        }
         let mut organs: Vec<OrganModel> = Vec::with_capacity(asset.organs.len());
         for o in &asset.organs {
             let name = o.organ.as_str();
             if organs.iter().any(|m| m.organ == o.organ) {
                 return Err(AriError::Asset(format!("{name} appears twice")));
             }
+            let template = o.template.mesh(o.organ, library)?;
+            let shape = o.mean_shape.apply(&template.vertices);
+            let c = Point3::from(o.fit.template_centroid);
+            let landmarks = o
+                .landmarks
+                .iter()
+                .map(|l| {
+                    let v = shape.get(l.vertex as usize).ok_or_else(|| {
+                        AriError::Asset(format!("{name}: landmark vertex out of range"))
+                    })?;
+                    Ok((l.location.clone(), c + (v - c) * l.depth))
+                })
+                .collect::<Result<Vec<_>, AriError>>()?;
             organs.push(OrganModel {
                 organ: o.organ,
-                model: StructureModel::from_fit(name, &o.fit)?,
-                landmarks: o
-                    .landmarks
-                    .iter()
-                    .map(|l| (l.location.clone(), Point3::from(l.point)))
-                    .collect(),
+                model: StructureModel::from_fit(name, &o.fit, shape, template.triangles)?,
+                landmarks,
             });
         }
         let mut bones: Vec<BoneModel> = Vec::with_capacity(asset.bones.len());
@@ -246,7 +276,15 @@ impl Prior {
             }
             bones.push(BoneModel {
                 bone: b.bone.clone(),
-                model: StructureModel::from_fit(&b.bone, &b.fit)?,
+                model: StructureModel::from_fit(
+                    &b.bone,
+                    &b.fit,
+                    b.template_vertices
+                        .iter()
+                        .map(|p| Point3::from(*p))
+                        .collect(),
+                    b.template_triangles.clone(),
+                )?,
             });
         }
         Ok(Prior {

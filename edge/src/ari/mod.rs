@@ -20,6 +20,7 @@
 pub mod bones;
 pub mod canonical;
 pub mod cohort;
+pub mod correspondence;
 pub mod decompose;
 pub mod error;
 pub mod eval;

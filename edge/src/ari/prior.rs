@@ -1,17 +1,26 @@
 //! Prior learning (paper, Methods "Skeleton-conditioned prior learning" and Supplementary
 //! Methods) and the versioned prior asset.
 //!
-//! Per organ `k`: the template is built on the reference subject
-//! ([`Template::ellipsoid_of`]), the joint subset is chosen there
-//! ([`JointSubset::nearest`]), every subject with the organ and a complete skeleton is
-//! decomposed ([`decompose`]) and featurised ([`JointSubset::features`]), samples outside
+//! Per organ `k`: the canonical template (the committed [`TemplateLibrary`] mesh, or the
+//! parametric ellipsoid of the organs only the ICRP phantoms have) is placed on the reference
+//! subject ([`place_template`]), the joint subset is chosen there
+//! ([`JointSubset::nearest`]), the template is registered non-rigidly onto every real subject
+//! with the organ and a complete skeleton ([`correspondence`](super::correspondence); a
+//! virtual subject's registration is its real subject's carried by the generator's warp,
+//! [`carry_registration`]), each registered instance is decomposed
+//! ([`decompose_registered`]) and featurised ([`JointSubset::features`]), samples outside
 //! the IQR bounds (multiplier [`IQR_MULTIPLIER`]) of the alignment RMSE or of the volume
 //! ratio are dropped (only with at least [`IQR_MIN_SAMPLES`] samples), and then
 //!
 //! * `f_pos`, `f_scale`: linear regressors ([`LinearModel::fit`]);
 //! * `σ²_pos = Var_axis(Δc − Δĉ)`, `σ²_scale = Var_axis(ℓ − ℓ̂)` (sample variances, `n − 1`);
 //! * `Σ_Δc = Cov(Δc)` (`n − 1`; zero for one sample);
-//! * `R̄_k`: the chordal L2 mean of the `R_ik`, `Σ R_i / n` projected onto SO(3) by SVD.
+//! * `R̄_k`: the chordal L2 mean of the `R_ik`, `Σ R_i / n` projected onto SO(3) by SVD;
+//! * the mean local shape: each registered instance with `R`, `Δc` and `s` taken out,
+//!   `Ṽ = c̄ + (Rᵀ(V − t) − c) ⊘ s`, as a quadratic displacement field of the template
+//!   ([`ShapeField`], 10 × 3 coefficients, least squares), averaged over the kept samples.
+//!   The asset stores the field, not a registered mesh: meshes made from ICRP voxels are not
+//!   redistributed, and the template's own mesh comes from the committed library by hash.
 //!
 //! The skeleton prior ([`BonePrior`], format version 2) is learned the same way for each bone
 //! group of [`BONE_GROUPS`](super::bones::BONE_GROUPS) from the cohort's bone labels, on a
@@ -26,17 +35,21 @@ use sha2::{Digest, Sha256};
 
 use super::bones::{BoneGroup, ShellParams};
 use super::cohort::{Subject, Surface};
-use super::decompose::{Decomposition, TemplateStats, centroid, decompose};
+use super::correspondence::{self, initial_placement};
+use super::decompose::{
+    Decomposition, TemplateStats, axis_std, centroid, decompose, decompose_registered, icp,
+};
 use super::error::AriError;
 use super::features::{FEATURE_DIM, JOINTS_PER_ORGAN, JointSubset};
 use super::regress::{LinearModel, LinearModelRows, Method};
 use super::skeleton::{Joint, Skeleton};
-use super::template::{LANDMARKS, Template};
+use super::template::library::{TEMPLATES_FILE, TemplateLibrary};
+use super::template::{Ellipsoid, LANDMARKS, Template};
 use crate::ati::baseline::KeypointModel;
 
 /// The asset format name and version this code reads and writes.
 pub const FORMAT: &str = "same.ari_prior";
-pub const FORMAT_VERSION: u32 = 2;
+pub const FORMAT_VERSION: u32 = 3;
 /// The IQR multiplier of the outlier filter.
 pub const IQR_MULTIPLIER: f64 = 1.5;
 /// The outlier filter runs only with at least this many samples.
@@ -96,11 +109,178 @@ pub struct ReferenceAcs {
     pub rows: [[f64; 3]; 3],
 }
 
-/// A landmark as a template point (reference ACS, metres).
+/// A landmark carried on a template vertex: the point `c + f (v − c)` of the (registered,
+/// instantiated) mesh, `v` its vertex `vertex`, `c` its centroid, `f` the rule's depth.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TemplateLandmark {
     pub location: LocationKey,
-    pub point: [f64; 3],
+    pub vertex: u32,
+    pub depth: f64,
+}
+
+/// A similarity `v ↦ s R v + t` (metres).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Similarity {
+    pub scale: f64,
+    /// `R`, row-major.
+    pub rotation: [[f64; 3]; 3],
+    pub translation: [f64; 3],
+}
+
+impl Similarity {
+    pub fn apply(&self, p: &Point3<f64>) -> Point3<f64> {
+        let r = Matrix3::from_fn(|i, j| self.rotation[i][j]);
+        Point3::from(r * p.coords * self.scale + Vector3::from(self.translation))
+    }
+}
+
+/// Where an organ's template `V_temp^local` comes from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum OrganTemplate {
+    /// The organ's mesh of the asset's template library, placed in the reference ACS.
+    Library {
+        placement: Similarity,
+        vertices: u32,
+        faces: u32,
+    },
+    /// A parametric template (statistics of the reference subject, no committed mesh).
+    Ellipsoid(Ellipsoid),
+}
+
+impl OrganTemplate {
+    /// The template's mesh in the reference ACS.
+    pub fn mesh(&self, organ: OrganKey, library: &TemplateLibrary) -> Result<Template, AriError> {
+        match self {
+            OrganTemplate::Ellipsoid(e) => Ok(e.mesh()),
+            OrganTemplate::Library {
+                placement,
+                vertices,
+                faces,
+            } => {
+                let t = library.get(organ).ok_or_else(|| {
+                    AriError::Asset(format!(
+                        "{}: the template library has no mesh for it",
+                        organ.as_str()
+                    ))
+                })?;
+                if t.vertices.len() != *vertices as usize || t.triangles.len() != *faces as usize {
+                    return Err(AriError::Asset(format!(
+                        "{}: the library's template has {} vertices and {} faces, the prior {vertices} and {faces}",
+                        organ.as_str(),
+                        t.vertices.len(),
+                        t.triangles.len()
+                    )));
+                }
+                Ok(Template {
+                    vertices: t.vertices.iter().map(|p| placement.apply(p)).collect(),
+                    triangles: t.triangles.clone(),
+                })
+            }
+        }
+    }
+}
+
+/// Terms of the quadratic displacement field of [`ShapeField`].
+pub const SHAPE_TERMS: usize = 10;
+
+/// A displacement field on a template: `d(v) = Σ_k C_k b_k(u)`, `u = (v − c̄) ⊘ σ̄` (the
+/// template's centroid and per-axis standard deviation) and the quadratic monomials
+/// `b = (1, u_x, u_y, u_z, u_x², u_y², u_z², u_x u_y, u_y u_z, u_z u_x)`; `C_k` in metres.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ShapeField {
+    pub coefficients: [[f64; 3]; SHAPE_TERMS],
+}
+
+fn shape_basis(u: &Vector3<f64>) -> [f64; SHAPE_TERMS] {
+    [
+        1.0,
+        u.x,
+        u.y,
+        u.z,
+        u.x * u.x,
+        u.y * u.y,
+        u.z * u.z,
+        u.x * u.y,
+        u.y * u.z,
+        u.z * u.x,
+    ]
+}
+
+impl ShapeField {
+    pub fn zero() -> Self {
+        ShapeField {
+            coefficients: [[0.0; 3]; SHAPE_TERMS],
+        }
+    }
+
+    /// The least-squares field taking `template` to `target` (one point per vertex), with a
+    /// vanishing ridge (`10⁻⁹` of the mean diagonal) so that templates on which the monomials
+    /// are dependent (an ellipsoid: `Σ u_a² = 3`) still give one answer; zero when the system
+    /// cannot be solved.
+    pub fn fit(template: &[Point3<f64>], target: &[Point3<f64>]) -> Self {
+        let stats = TemplateStats::of(template);
+        let mut a = nalgebra::SMatrix::<f64, SHAPE_TERMS, SHAPE_TERMS>::zeros();
+        let mut b = nalgebra::SMatrix::<f64, SHAPE_TERMS, 3>::zeros();
+        for (v, w) in template.iter().zip(target) {
+            let u = (v - stats.centroid).component_div(&stats.std.add_scalar(1e-12));
+            let k = nalgebra::SVector::<f64, SHAPE_TERMS>::from(shape_basis(&u));
+            a += k * k.transpose();
+            b += k * (w - v).transpose();
+        }
+        let ridge = 1e-9 * a.trace() / SHAPE_TERMS as f64;
+        a += nalgebra::SMatrix::<f64, SHAPE_TERMS, SHAPE_TERMS>::identity() * ridge;
+        match a.cholesky() {
+            Some(c) => {
+                let x = c.solve(&b);
+                ShapeField {
+                    coefficients: std::array::from_fn(|k| std::array::from_fn(|j| x[(k, j)])),
+                }
+            }
+            None => Self::zero(),
+        }
+    }
+
+    /// The template displaced by the field.
+    pub fn apply(&self, template: &[Point3<f64>]) -> Vec<Point3<f64>> {
+        let stats = TemplateStats::of(template);
+        template
+            .iter()
+            .map(|v| {
+                let u = (v - stats.centroid).component_div(&stats.std.add_scalar(1e-12));
+                let d = shape_basis(&u)
+                    .iter()
+                    .zip(&self.coefficients)
+                    .fold(Vector3::zeros(), |acc, (b, c)| acc + Vector3::from(*c) * *b);
+                v + d
+            })
+            .collect()
+    }
+
+    /// The mean of fields (zero for none).
+    pub fn mean<'a>(fields: impl IntoIterator<Item = &'a ShapeField>) -> Self {
+        let mut sum = [[0.0; 3]; SHAPE_TERMS];
+        let mut n = 0usize;
+        for f in fields {
+            n += 1;
+            for (s, c) in sum.iter_mut().zip(&f.coefficients) {
+                for j in 0..3 {
+                    s[j] += c[j];
+                }
+            }
+        }
+        let n = n.max(1) as f64;
+        ShapeField {
+            coefficients: sum.map(|c| c.map(|x| x / n)),
+        }
+    }
+}
+
+/// The template library a prior was trained with (the committed one by default).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TemplateLibraryRef {
+    pub file: String,
+    pub sha256: String,
 }
 
 /// What the prior stores for one structure (an organ or a bone group): its template, joint
@@ -108,9 +288,6 @@ pub struct TemplateLandmark {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StructureFit {
     pub joints: JointSubset,
-    /// `V_temp^local`, reference ACS, metres.
-    pub template_vertices: Vec<[f64; 3]>,
-    pub template_triangles: Vec<[u32; 3]>,
     /// `c(V_temp^local)`, metres.
     pub template_centroid: [f64; 3],
     /// `Std_axis(V_temp^local)`, metres.
@@ -136,6 +313,13 @@ pub struct StructureFit {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct OrganPrior {
     pub organ: OrganKey,
+    pub template: OrganTemplate,
+    /// The mean local shape, as a displacement of the template.
+    pub mean_shape: ShapeField,
+    /// RMS over the template's vertices of the mean shape's displacement, metres.
+    pub mean_shape_rms_m: f64,
+    /// Mean bidirectional Chamfer RMS of the kept real subjects' registrations, metres.
+    pub registration_chamfer_rms_m: f64,
     #[serde(flatten)]
     pub fit: StructureFit,
     pub landmarks: Vec<TemplateLandmark>,
@@ -150,6 +334,9 @@ pub struct BonePrior {
     /// A bone key (`same_schemas::is_bone_key`).
     pub bone: String,
     pub shell: ShellParams,
+    /// `V_temp^local`, reference ACS, metres.
+    pub template_vertices: Vec<[f64; 3]>,
+    pub template_triangles: Vec<[u32; 3]>,
     #[serde(flatten)]
     pub fit: StructureFit,
 }
@@ -167,6 +354,8 @@ pub struct PriorAsset {
     pub method: Method,
     pub seed: Option<u64>,
     pub reference: ReferenceAcs,
+    /// The template library the organs' templates come from (format version 3 on).
+    pub templates: TemplateLibraryRef,
     pub organs: Vec<OrganPrior>,
     /// The skeleton prior (format version 2 on).
     pub bones: Vec<BonePrior>,
@@ -182,8 +371,22 @@ impl PriorAsset {
         Ok(b)
     }
 
-    /// Parses an asset and checks its format, version and feature definition.
+    /// Parses an asset and checks its format, version and feature definition. The version
+    /// is read first, so an older asset fails with its version, not a missing field.
     pub fn from_bytes(bytes: &[u8]) -> Result<Self, AriError> {
+        #[derive(Deserialize)]
+        struct Header {
+            format: String,
+            format_version: u32,
+        }
+        let h: Header =
+            serde_json::from_slice(bytes).map_err(|e| AriError::Asset(e.to_string()))?;
+        if h.format != FORMAT || h.format_version != FORMAT_VERSION {
+            return Err(AriError::Asset(format!(
+                "format {} v{}, expected {FORMAT} v{FORMAT_VERSION} (retrain it with `same train prior`)",
+                h.format, h.format_version
+            )));
+        }
         let a: PriorAsset =
             serde_json::from_slice(bytes).map_err(|e| AriError::Asset(e.to_string()))?;
         if a.format != FORMAT || a.format_version != FORMAT_VERSION {
@@ -280,6 +483,12 @@ pub struct SampleRegistration {
     pub log_scale: [f64; 3],
     /// RMSE of the rigid alignment, metres.
     pub rmse: f64,
+    /// Organs: the canonical shape of the registered instance as a displacement of the
+    /// template (`None` for bone groups, which are not registered non-rigidly).
+    pub shape: Option<ShapeField>,
+    /// Organs: the registration's bidirectional Chamfer RMS, metres (`None` when carried
+    /// from the real subject, and for bone groups).
+    pub chamfer_rms: Option<f64>,
 }
 
 impl SampleRegistration {
@@ -293,6 +502,8 @@ impl SampleRegistration {
             rotation: rows(d.rotation.matrix()),
             log_scale: d.log_scale.into(),
             rmse: d.rmse,
+            shape: None,
+            chamfer_rms: None,
         }
     }
 
@@ -359,10 +570,13 @@ impl StructureRegistration {
     }
 }
 
-/// A registered organ.
+/// A registered organ: where its template comes from and its landmarks' vertices beside
+/// the structure (whose `template_vertices` are the placed template).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct OrganRegistration {
     pub organ: OrganKey,
+    pub template: OrganTemplate,
+    pub landmarks: Vec<TemplateLandmark>,
     #[serde(flatten)]
     pub structure: StructureRegistration,
 }
@@ -389,6 +603,7 @@ pub struct KeypointSamples {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Registrations {
     pub reference: String,
+    pub templates: TemplateLibraryRef,
     /// The reference subject's joints in its cohort frame, [`Joint::ALL`] order, metres.
     pub reference_joints: [[f64; 3]; 6],
     pub organs: Vec<OrganRegistration>,
@@ -503,8 +718,6 @@ fn fit_structure(
     let virtual_subjects = kept.iter().filter(|s| s.synthetic).count();
     Ok(StructureFit {
         joints,
-        template_vertices: registration.template_vertices.clone(),
-        template_triangles: registration.template_triangles.clone(),
         template_centroid: stats.centroid.into(),
         template_std: stats.std.into(),
         position: (&position).into(),
@@ -519,29 +732,183 @@ fn fit_structure(
     })
 }
 
+/// Places a library template on an organ surface (`local`: its vertices in the subject's
+/// ACS): centroid onto the surface's, scaled to its RMS radius `‖Std_axis‖`, then rigid ICP.
+pub fn place_template(template: &Template, local: &[Point3<f64>]) -> Result<Similarity, AriError> {
+    let (ct, cs) = (centroid(&template.vertices), centroid(local));
+    let scale = axis_std(local).norm() / axis_std(&template.vertices).norm().max(1e-12);
+    let scaled: Vec<Point3<f64>> = template
+        .vertices
+        .iter()
+        .map(|v| cs + (v - ct) * scale)
+        .collect();
+    let (rigid, _) = icp(&scaled, local)?;
+    // R (c_s + s (v − c_t)) + t = s R v + R (c_s − s c_t) + t.
+    let r = rigid.rotation;
+    Ok(Similarity {
+        scale,
+        rotation: rows(r.matrix()),
+        translation: (r * (cs.coords - ct.coords * scale) + rigid.translation).into(),
+    })
+}
+
+/// Largest residual, metres, for which [`carry_registration`] accepts the fitted warp.
+pub const CARRY_TOLERANCE_M: f64 = 1e-7;
+
+/// A real subject's registration carried onto a virtual subject made from it: the affine map
+/// that takes the real organ surface onto the virtual one vertex by vertex (the virtual
+/// population's warp, body scale then the organ's own, is affine per organ) applied to the
+/// registered vertices. `None` when the surfaces are not paired vertex by vertex or no affine
+/// map fits within [`CARRY_TOLERANCE_M`], so the caller registers afresh.
+pub fn carry_registration(
+    real: &[Point3<f64>],
+    virtual_: &[Point3<f64>],
+    registered: &[Point3<f64>],
+) -> Option<Vec<Point3<f64>>> {
+    if real.len() != virtual_.len() || real.len() < 4 {
+        return None;
+    }
+    let (cr, cv) = (centroid(real), centroid(virtual_));
+    let (mut pp, mut qp) = (Matrix3::zeros(), Matrix3::zeros());
+    for (p, q) in real.iter().zip(virtual_) {
+        let (a, b) = (p - cr, q - cv);
+        pp += a * a.transpose();
+        qp += b * a.transpose();
+    }
+    let a = qp * pp.try_inverse()?;
+    let map = |p: &Point3<f64>| cv + a * (p - cr);
+    let exact = real
+        .iter()
+        .zip(virtual_)
+        .all(|(p, q)| (map(p) - q).norm() <= CARRY_TOLERANCE_M);
+    exact.then(|| registered.iter().map(map).collect())
+}
+
+/// The canonical shape of a registered instance: `c̄ + (Rᵀ (v − c(V))) ⊘ s`.
+fn canonical(
+    registered: &[Point3<f64>],
+    d: &Decomposition,
+    stats: &TemplateStats,
+) -> Vec<Point3<f64>> {
+    let c = centroid(registered);
+    let s = d.log_scale.map(f64::exp);
+    let r_t = d.rotation.inverse();
+    registered
+        .iter()
+        .map(|v| stats.centroid + (r_t * (v - c)).component_div(&s))
+        .collect()
+}
+
+/// An organ's registration: its template placed on the reference subject, then every
+/// subject's dense correspondence and decomposition.
 fn register_organ(
     organ: OrganKey,
+    library: &TemplateLibrary,
     reference: &Subject,
     reference_skeleton: &Skeleton,
     subjects: &[(&Subject, Skeleton)],
 ) -> Result<OrganRegistration, AriError> {
+    let name = organ.as_str();
+    let context = in_context(name);
     let reference_surface = reference
         .organs
         .get(&organ)
         .ok_or_else(|| AriError::Training {
-            organ: organ.as_str().to_owned(),
+            organ: name.to_owned(),
             message: format!("the reference `{}` lacks it", reference.id),
         })?;
-    let template = Template::ellipsoid_of(&local_vertices(reference_surface, reference_skeleton));
+    let reference_local = local_vertices(reference_surface, reference_skeleton);
+    let (source, template) = match library.get(organ) {
+        Some(t) => {
+            let placement = place_template(t, &reference_local).map_err(&context)?;
+            (
+                OrganTemplate::Library {
+                    placement,
+                    vertices: t.vertices.len() as u32,
+                    faces: t.triangles.len() as u32,
+                },
+                Template {
+                    vertices: t.vertices.iter().map(|p| placement.apply(p)).collect(),
+                    triangles: t.triangles.clone(),
+                },
+            )
+        }
+        None => {
+            let e = Ellipsoid::of(&reference_local);
+            (OrganTemplate::Ellipsoid(e), e.mesh())
+        }
+    };
+    let stats = TemplateStats::of(&template.vertices);
+    let landmarks = LANDMARKS
+        .iter()
+        .filter(|r| r.organ == name)
+        .filter_map(|r| {
+            Some(TemplateLandmark {
+                location: LocationKey::new(r.location)?,
+                vertex: template.landmark_vertex(r)? as u32,
+                depth: r.depth,
+            })
+        })
+        .collect();
+    // Per registered real subject: its id, its organ's local vertices, its registration.
+    struct RealRegistration {
+        id: String,
+        local: Vec<Point3<f64>>,
+        registered: Vec<Point3<f64>>,
+    }
+    let mut real: Vec<RealRegistration> = Vec::new();
+    let mut samples = Vec::new();
+    for (subject, skeleton) in subjects {
+        let Some(surface) = subject.organs.get(&organ) else {
+            continue;
+        };
+        let instance = local_vertices(surface, skeleton);
+        let carried = subject.derived_from.as_ref().and_then(|from| {
+            real.iter()
+                .find(|r| &r.id == from)
+                .and_then(|r| carry_registration(&r.local, &instance, &r.registered))
+        });
+        let (registered, chamfer) = match carried {
+            Some(v) => (v, None),
+            None => {
+                let d0 = decompose(&template.vertices, &stats, &instance).map_err(&context)?;
+                let init = initial_placement(&template.vertices, &d0, &centroid(&instance));
+                let r = correspondence::register(&init, &template.triangles, &instance);
+                if !subject.is_synthetic() {
+                    real.push(RealRegistration {
+                        id: subject.id.clone(),
+                        local: instance,
+                        registered: r.vertices.clone(),
+                    });
+                }
+                (r.vertices, Some(r.chamfer_rms))
+            }
+        };
+        let d = decompose_registered(&template.vertices, &stats, &registered).map_err(&context)?;
+        let mut sample = SampleRegistration::new(subject, skeleton, &d);
+        sample.shape = Some(ShapeField::fit(
+            &template.vertices,
+            &canonical(&registered, &d, &stats),
+        ));
+        sample.chamfer_rms = chamfer;
+        samples.push(sample);
+    }
+    if samples.is_empty() {
+        return Err(context(AriError::Training {
+            organ: String::new(),
+            message: "no subject has it".into(),
+        }));
+    }
     Ok(OrganRegistration {
         organ,
-        structure: register_structure(
-            organ.as_str(),
-            &template,
-            subjects,
-            |s| s.organs.get(&organ),
-            None,
-        )?,
+        template: source,
+        landmarks,
+        structure: StructureRegistration {
+            name: name.to_owned(),
+            template_vertices: template.vertices.iter().map(|p| [p.x, p.y, p.z]).collect(),
+            template_triangles: template.triangles,
+            samples,
+        },
     })
 }
 
@@ -550,26 +917,32 @@ fn fit_organ(
     reference_skeleton: &Skeleton,
     method: Method,
 ) -> Result<OrganPrior, AriError> {
-    let fit = fit_structure(&registration.structure, reference_skeleton, method)?;
-    let template = Template {
-        vertices: registration.structure.template_points(),
-        triangles: Vec::new(),
-    };
-    let organ = registration.organ;
-    let landmarks = LANDMARKS
+    let structure = &registration.structure;
+    let fit = fit_structure(structure, reference_skeleton, method)?;
+    let kept = structure.kept();
+    let mean_shape = ShapeField::mean(kept.iter().filter_map(|s| s.shape.as_ref()));
+    let template = structure.template_points();
+    let displaced = mean_shape.apply(&template);
+    let mean_shape_rms_m = (template
         .iter()
-        .filter(|r| r.organ == organ.as_str())
-        .filter_map(|r| {
-            Some(TemplateLandmark {
-                location: LocationKey::new(r.location)?,
-                point: template.landmark(r).into(),
-            })
-        })
+        .zip(&displaced)
+        .map(|(a, b)| (a - b).norm_squared())
+        .sum::<f64>()
+        / template.len().max(1) as f64)
+        .sqrt();
+    let chamfers: Vec<f64> = structure
+        .samples
+        .iter()
+        .filter_map(|s| s.chamfer_rms)
         .collect();
     Ok(OrganPrior {
-        organ,
+        organ: registration.organ,
+        template: registration.template.clone(),
+        mean_shape,
+        mean_shape_rms_m,
+        registration_chamfer_rms_m: chamfers.iter().sum::<f64>() / chamfers.len().max(1) as f64,
         fit,
-        landmarks,
+        landmarks: registration.landmarks.clone(),
     })
 }
 
@@ -615,12 +988,23 @@ fn register_bone(
     Ok(BoneRegistration { shell, structure })
 }
 
-/// The registration phase of [`train`]: the templates on the reference subject, every
-/// subject's decompositions and the keypoint-baseline samples. Subjects without a complete
-/// skeleton are skipped. `progress` is told each structure's name before it is registered.
+/// The registration phase of [`train`] with the committed template library: the templates
+/// on the reference subject, every subject's dense correspondence and decompositions and the
+/// keypoint-baseline samples. Subjects without a complete skeleton are skipped. `progress`
+/// is told each structure's name before it is registered.
 pub fn register(
     subjects: &[Subject],
     config: &TrainConfig,
+    progress: impl FnMut(&str),
+) -> Result<Registrations, AriError> {
+    register_with_library(subjects, config, &TemplateLibrary::committed()?, progress)
+}
+
+/// [`register`] with the organ templates of `library`.
+pub fn register_with_library(
+    subjects: &[Subject],
+    config: &TrainConfig,
+    library: &TemplateLibrary,
     mut progress: impl FnMut(&str),
 ) -> Result<Registrations, AriError> {
     let usable: Vec<(&Subject, Skeleton)> = subjects
@@ -640,7 +1024,13 @@ pub fn register(
     let mut organs = Vec::with_capacity(config.organs.len());
     for &k in &config.organs {
         progress(k.as_str());
-        organs.push(register_organ(k, reference, reference_skeleton, &usable)?);
+        organs.push(register_organ(
+            k,
+            library,
+            reference,
+            reference_skeleton,
+            &usable,
+        )?);
     }
     let mut bones = Vec::with_capacity(config.bones.len());
     for g in &config.bones {
@@ -665,8 +1055,17 @@ pub fn register(
                 .collect(),
         })
         .collect();
+    let committed = sha256_hex(super::template::library::TEMPLATES_V1);
     Ok(Registrations {
         reference: reference.id.clone(),
+        templates: TemplateLibraryRef {
+            file: if library.sha256() == committed {
+                TEMPLATES_FILE.to_owned()
+            } else {
+                "(not the committed library)".to_owned()
+            },
+            sha256: library.sha256().to_owned(),
+        },
         reference_joints: (*reference_skeleton.joints()).map(<[f64; 3]>::from),
         organs,
         bones,
@@ -690,6 +1089,8 @@ pub fn fit(registrations: &Registrations, config: &TrainConfig) -> Result<PriorA
             Ok(BonePrior {
                 bone: b.structure.name.clone(),
                 shell: b.shell.clone(),
+                template_vertices: b.structure.template_vertices.clone(),
+                template_triangles: b.structure.template_triangles.clone(),
                 fit: fit_structure(&b.structure, &reference_skeleton, config.method)?,
             })
         })
@@ -726,6 +1127,7 @@ pub fn fit(registrations: &Registrations, config: &TrainConfig) -> Result<PriorA
             origin: acs.origin.into(),
             rows: rows(&acs.axes.matrix().transpose()),
         },
+        templates: registrations.templates.clone(),
         organs,
         bones,
         keypoint_baseline,
@@ -742,6 +1144,63 @@ pub fn train(subjects: &[Subject], config: &TrainConfig) -> Result<PriorAsset, A
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_older_asset_is_rejected_by_its_version() {
+        let old = br#"{"format": "same.ari_prior", "format_version": 2, "organs": []}"#;
+        let err = PriorAsset::from_bytes(old).unwrap_err().to_string();
+        assert!(err.contains("v2") && err.contains("v3"), "{err}");
+    }
+
+    #[test]
+    fn a_quadratic_displacement_is_recovered() {
+        let mut want = ShapeField::zero();
+        want.coefficients[2] = [0.001, 0.0, 0.0];
+        want.coefficients[4] = [0.0, -0.002, 0.0005];
+        want.coefficients[8] = [0.0, 0.0, 0.003];
+        // On a lattice the monomials are independent: the coefficients themselves.
+        let lattice = crate::ari::decompose::tests::lattice();
+        let got = ShapeField::fit(&lattice, &want.apply(&lattice));
+        for (g, w) in got.coefficients.iter().zip(&want.coefficients) {
+            for j in 0..3 {
+                assert!((g[j] - w[j]).abs() < 1e-9, "{got:?}");
+            }
+        }
+        // On an ellipsoid they are not (Σ u² = 3), but the displaced shape still is.
+        let (unit, _) = crate::ari::template::icosphere(3);
+        let template: Vec<Point3<f64>> = unit
+            .iter()
+            .map(|u| Point3::new(0.05 * u.x + 0.1, 0.03 * u.y, 0.02 * u.z - 0.2))
+            .collect();
+        let displaced = want.apply(&template);
+        let fitted = ShapeField::fit(&template, &displaced).apply(&template);
+        for (a, b) in fitted.iter().zip(&displaced) {
+            assert!((a - b).norm() < 1e-9);
+        }
+        let mean = ShapeField::mean([&want, &ShapeField::zero()]);
+        assert!((mean.coefficients[8][2] - 0.0015).abs() < 1e-15);
+    }
+
+    #[test]
+    fn a_registration_is_carried_by_an_affine_warp_only() {
+        let (unit, _) = crate::ari::template::icosphere(2);
+        let real: Vec<Point3<f64>> = unit.iter().map(|u| Point3::from(*u * 0.05)).collect();
+        let registered: Vec<Point3<f64>> = real.iter().map(|p| p * 0.98).collect();
+        let warp = |p: &Point3<f64>| {
+            Point3::new(1.1 * p.x + 0.01 * p.y + 0.2, 0.9 * p.y - 0.1, 1.05 * p.z)
+        };
+        let virtual_: Vec<Point3<f64>> = real.iter().map(warp).collect();
+        let carried = carry_registration(&real, &virtual_, &registered).unwrap();
+        for (c, r) in carried.iter().zip(&registered) {
+            assert!((c - warp(r)).norm() < 1e-12);
+        }
+        let bent: Vec<Point3<f64>> = real
+            .iter()
+            .map(|p| Point3::new(p.x, p.y + 10.0 * p.x * p.x, p.z))
+            .collect();
+        assert!(carry_registration(&real, &bent, &registered).is_none());
+        assert!(carry_registration(&real, &virtual_[1..], &registered).is_none());
+    }
 
     #[test]
     fn iqr_drops_the_far_outlier_only() {

@@ -1,26 +1,48 @@
-//! Organ templates `V_temp^local` in the reference ACS and their landmarks.
+//! Organ templates `V_temp^local` and their landmarks.
 //!
-//! Meshes made from the ICRP voxels may not be redistributed, so the committed template of an
-//! organ is a moment-matched ellipsoid of the reference subject's organ: an icosphere
-//! ([`ICOSPHERE_LEVEL`] subdivisions, 162 vertices) centred on the reference centroid, with
-//! its axes along the principal axes of the reference vertices (descending variance,
-//! right-handed, each axis signed so that its largest component is positive) and semi-axes
-//! `√3 σ_a` (a sphere's surface has per-axis standard deviation `r/√3`). The same template is
-//! used for training and inference, so `c(V_temp)` and `Std_axis(V_temp)` agree exactly.
+//! An organ's canonical template is, when the committed [`library`] has one, a closed,
+//! manifold remesh of an open organ mesh (HuBMAP, TotalSegmentator) of about 8 000 faces;
+//! training places it on the reference subject (centroid, RMS size and a rigid ICP) and
+//! registers it non-rigidly onto every real subject ([`correspondence`](super::correspondence)),
+//! so every instance shares its topology. Meshes made from the ICRP voxels may not be
+//! redistributed, so an organ only the ICRP phantoms have ([`library::PARAMETRIC_ORGANS`])
+//! gets a parametric template: the moment-matched ellipsoid of the reference subject's organ
+//! ([`Template::ellipsoid_of`]; an octahedral sphere of [`ELLIPSOID_LEVEL`] subdivisions,
+//! 8 192 faces) centred on the reference centroid, with its axes along the principal axes of
+//! the reference vertices (descending variance, right-handed, each axis signed so that its
+//! largest component is positive) and semi-axes `√3 σ_a` (a sphere's surface has per-axis
+//! standard deviation `r/√3`).
 //!
 //! Landmarks are defined geometrically on the template ([`LANDMARKS`]): the point
 //! `c + f (v* − c)`, where `v*` is the template vertex farthest along an ACS direction `d` and
-//! `f` a depth fraction (1 on the surface, < 1 for a hilum-like indentation). They are stored
-//! as template points and move with the template in [`instantiate`](super::instantiate).
+//! `f` a depth fraction (1 on the surface, < 1 for a hilum-like indentation). `v*` is picked
+//! once on the template ([`Template::landmark_vertex`]) and stored by index, so a landmark
+//! moves with the (registered, instantiated) mesh.
+
+pub mod decimate;
+pub mod library;
+pub mod remesh;
 
 use std::collections::BTreeMap;
 
 use nalgebra::{Matrix3, Point3, SymmetricEigen, Vector3};
 
+use serde::{Deserialize, Serialize};
+
 use super::decompose::centroid;
 
-/// Icosphere subdivisions of a template.
-pub const ICOSPHERE_LEVEL: usize = 2;
+/// Subdivisions of the octahedral sphere of a parametric template (8 192 faces).
+pub const ELLIPSOID_LEVEL: usize = 5;
+
+/// Vertices of a parametric template.
+pub fn ellipsoid_vertex_count() -> usize {
+    4 * 4usize.pow(ELLIPSOID_LEVEL as u32) + 2
+}
+
+/// Faces of a parametric template.
+pub fn ellipsoid_face_count() -> usize {
+    8 * 4usize.pow(ELLIPSOID_LEVEL as u32)
+}
 
 /// A landmark rule: organ, location key, ACS direction `d` (+x left, +y superior,
 /// +z anterior), depth fraction `f`.
@@ -67,7 +89,7 @@ pub const LANDMARKS: [LandmarkRule; 14] = [
 /// A unit icosphere with `level` subdivisions (deterministic vertex order).
 pub fn icosphere(level: usize) -> (Vec<Vector3<f64>>, Vec<[u32; 3]>) {
     let p = (1.0 + 5f64.sqrt()) / 2.0;
-    let mut v: Vec<Vector3<f64>> = [
+    let v: Vec<Vector3<f64>> = [
         [-1.0, p, 0.0],
         [1.0, p, 0.0],
         [-1.0, -p, 0.0],
@@ -84,7 +106,7 @@ pub fn icosphere(level: usize) -> (Vec<Vector3<f64>>, Vec<[u32; 3]>) {
     .iter()
     .map(|c| Vector3::from(*c).normalize())
     .collect();
-    let mut f: Vec<[u32; 3]> = vec![
+    let f: Vec<[u32; 3]> = vec![
         [0, 11, 5],
         [0, 5, 1],
         [0, 1, 7],
@@ -106,6 +128,39 @@ pub fn icosphere(level: usize) -> (Vec<Vector3<f64>>, Vec<[u32; 3]>) {
         [8, 6, 7],
         [9, 8, 1],
     ];
+    subdivide_sphere(v, f, level)
+}
+
+/// A unit octahedral sphere with `level` subdivisions (`8 · 4^level` faces; deterministic).
+pub fn octasphere(level: usize) -> (Vec<Vector3<f64>>, Vec<[u32; 3]>) {
+    let v = vec![
+        Vector3::x(),
+        -Vector3::x(),
+        Vector3::y(),
+        -Vector3::y(),
+        Vector3::z(),
+        -Vector3::z(),
+    ];
+    // Counter-clockwise seen from outside.
+    let f = vec![
+        [0, 2, 4],
+        [2, 1, 4],
+        [1, 3, 4],
+        [3, 0, 4],
+        [2, 0, 5],
+        [1, 2, 5],
+        [3, 1, 5],
+        [0, 3, 5],
+    ];
+    subdivide_sphere(v, f, level)
+}
+
+/// Midpoint subdivision of a unit polyhedron, `level` times, vertices pushed to the sphere.
+fn subdivide_sphere(
+    mut v: Vec<Vector3<f64>>,
+    mut f: Vec<[u32; 3]>,
+    level: usize,
+) -> (Vec<Vector3<f64>>, Vec<[u32; 3]>) {
     for _ in 0..level {
         let mut mid: BTreeMap<(u32, u32), u32> = BTreeMap::new();
         let mut split = |a: u32, b: u32, v: &mut Vec<Vector3<f64>>| {
@@ -135,13 +190,24 @@ pub struct Template {
     pub triangles: Vec<[u32; 3]>,
 }
 
-impl Template {
-    /// The moment-matched ellipsoid of `reference` (vertices in the reference ACS).
-    pub fn ellipsoid_of(reference: &[Point3<f64>]) -> Template {
-        let c = centroid(reference);
-        let cov = reference.iter().fold(Matrix3::zeros(), |acc, p| {
+/// The parameters of a parametric template: an ellipsoid, metres (statistics of the
+/// reference subject's organ; see the module documentation).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Ellipsoid {
+    pub centre: [f64; 3],
+    /// Unit axes, rows, right-handed.
+    pub axes: [[f64; 3]; 3],
+    /// Semi-axes.
+    pub radii: [f64; 3],
+}
+
+impl Ellipsoid {
+    /// The moment-matched ellipsoid of `points`.
+    pub fn of(points: &[Point3<f64>]) -> Self {
+        let c = centroid(points);
+        let cov = points.iter().fold(Matrix3::zeros(), |acc, p| {
             acc + (p - c) * (p - c).transpose()
-        }) / reference.len().max(1) as f64;
+        }) / points.len().max(1) as f64;
         let eig = SymmetricEigen::new(cov);
         let mut order = [0usize, 1, 2];
         order.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
@@ -152,15 +218,24 @@ impl Template {
         };
         let (e0, e1) = (signed(0), signed(1));
         let axes = [e0, e1, e0.cross(&e1)];
-        let radii: [f64; 3] =
-            std::array::from_fn(|i| 3f64.sqrt() * eig.eigenvalues[order[i]].max(0.0).sqrt());
-        let (unit, triangles) = icosphere(ICOSPHERE_LEVEL);
+        Ellipsoid {
+            centre: c.into(),
+            axes: axes.map(|a| a.into()),
+            radii: std::array::from_fn(|i| 3f64.sqrt() * eig.eigenvalues[order[i]].max(0.0).sqrt()),
+        }
+    }
+
+    /// Its surface: an octahedral sphere of [`ELLIPSOID_LEVEL`] subdivisions.
+    pub fn mesh(&self) -> Template {
+        let (unit, triangles) = octasphere(ELLIPSOID_LEVEL);
+        let c = Point3::from(self.centre);
+        let axes = self.axes.map(Vector3::from);
         let vertices = unit
             .iter()
             .map(|u| {
-                c + axes[0] * (radii[0] * u.x)
-                    + axes[1] * (radii[1] * u.y)
-                    + axes[2] * (radii[2] * u.z)
+                c + axes[0] * (self.radii[0] * u.x)
+                    + axes[1] * (self.radii[1] * u.y)
+                    + axes[2] * (self.radii[2] * u.z)
             })
             .collect();
         Template {
@@ -168,18 +243,36 @@ impl Template {
             triangles,
         }
     }
+}
+
+impl Template {
+    /// The moment-matched ellipsoid of `reference` (vertices in the reference ACS).
+    pub fn ellipsoid_of(reference: &[Point3<f64>]) -> Template {
+        Ellipsoid::of(reference).mesh()
+    }
 
     /// The template point of a landmark rule (see the module documentation).
     pub fn landmark(&self, rule: &LandmarkRule) -> Point3<f64> {
         let c = centroid(&self.vertices);
+        match self.landmark_vertex(rule) {
+            Some(i) => c + (self.vertices[i] - c) * rule.depth,
+            None => c,
+        }
+    }
+
+    /// The index of `v*`, the vertex farthest along the rule's direction from the centroid
+    /// (the first of equals); `None` without vertices.
+    pub fn landmark_vertex(&self, rule: &LandmarkRule) -> Option<usize> {
+        let c = centroid(&self.vertices);
         let d = Vector3::from(rule.direction).normalize();
-        let far = self
-            .vertices
-            .iter()
-            .max_by(|a, b| (*a - c).dot(&d).total_cmp(&(*b - c).dot(&d)))
-            .copied()
-            .unwrap_or(c);
-        c + (far - c) * rule.depth
+        let mut best: Option<(usize, f64)> = None;
+        for (i, p) in self.vertices.iter().enumerate() {
+            let h = (p - c).dot(&d);
+            if best.is_none_or(|(_, b)| h > b) {
+                best = Some((i, h));
+            }
+        }
+        best.map(|(i, _)| i)
     }
 }
 
@@ -190,10 +283,24 @@ mod tests {
     use same_schemas::vocab::{LocationKey, OrganKey};
 
     #[test]
-    fn icosphere_sizes() {
+    fn sphere_sizes() {
         let (v, f) = icosphere(2);
         assert_eq!((v.len(), f.len()), (162, 320));
         assert!(v.iter().all(|p| (p.norm() - 1.0).abs() < 1e-12));
+        let (v, f) = octasphere(ELLIPSOID_LEVEL);
+        assert_eq!(
+            (v.len(), f.len()),
+            (ellipsoid_vertex_count(), ellipsoid_face_count())
+        );
+        // Outward winding: the signed volume is positive and close to the ball's.
+        let vol: f64 = f
+            .iter()
+            .map(|t| v[t[0] as usize].dot(&v[t[1] as usize].cross(&v[t[2] as usize])) / 6.0)
+            .sum();
+        assert!(
+            (vol - 4.0 / 3.0 * std::f64::consts::PI).abs() < 0.01,
+            "{vol}"
+        );
     }
 
     #[test]

@@ -23,9 +23,10 @@ use super::prior::{self, PriorAsset, Registrations, TrainConfig, sha256_hex};
 use super::recipe;
 use super::regress::Method;
 
-/// Bumped whenever registration (import, population, decomposition, templates) changes, so
-/// that older cache entries are not reused.
-pub const REGISTRATION_VERSION: u32 = 1;
+/// Bumped whenever registration (import, population, decomposition, dense correspondence)
+/// changes, so that older cache entries are not reused. The template library is keyed by its
+/// sha256.
+pub const REGISTRATION_VERSION: u32 = 2;
 
 /// How to train from a cohort.
 #[derive(Debug, Clone, PartialEq)]
@@ -102,12 +103,13 @@ fn file_digest(path: &Path) -> Result<String, AriError> {
 }
 
 /// The cache key of a training's registration: sha256 over [`REGISTRATION_VERSION`], the
-/// manifest text, every input file's sha256 (a mesh folder's files by name), the import
-/// parameters, the virtual population and the reference.
+/// committed template library's sha256, the manifest text, every input file's sha256 (a mesh
+/// folder's files by name), the import parameters, the virtual population and the reference.
 pub fn cache_key(options: &TrainOptions, manifest: &CohortManifest) -> Result<String, AriError> {
     let mut h = Sha256::new();
     let text = std::fs::read(&options.manifest).map_err(|e| AriError::io(&options.manifest, e))?;
     h.update(format!("v{REGISTRATION_VERSION}\n"));
+    h.update(sha256_hex(super::template::library::TEMPLATES_V1));
     h.update(&text);
     for (id, source) in &manifest.subjects {
         h.update(format!("\n{id}\n"));

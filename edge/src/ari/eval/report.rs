@@ -218,7 +218,7 @@ pub fn document(run: &AriEvalRun, meta: &DocumentMeta) -> String {
     meta.write_header(&mut md, "ARI evaluation");
     let _ = writeln!(
         md,
-        "* Committed prior `ari_prior_v2.json` sha256 `{}` (not scored: it has seen every subject; each fold trains its own prior with the committed recipe, `edge/src/ari/recipe.rs`).",
+        "* Committed prior `ari_prior_v3.json` sha256 `{}` (not scored: it has seen every subject; each fold trains its own prior with the committed recipe, `edge/src/ari/recipe.rs`).",
         meta.committed_prior_sha256
     );
     for p in &run.priors {

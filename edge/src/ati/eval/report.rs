@@ -71,7 +71,7 @@ pub fn document(run: &EvalRun, protocol: &Protocol, meta: &DocumentMeta) -> Stri
     meta.write_header(&mut md, "ATI evaluation (simulated)");
     let _ = writeln!(
         md,
-        "* Committed prior `ari_prior_v2.json` sha256 `{}` (not used for the tables: every split trains its own prior, below, with the committed training recipe).",
+        "* Committed prior `ari_prior_v3.json` sha256 `{}` (not used for the tables: every split trains its own prior, below, with the committed training recipe).",
         meta.committed_prior_sha256
     );
     for (label, sha, n, time) in &run.priors {
