@@ -132,11 +132,9 @@ fn a_skin_given_in_mm_as_metres_is_refused() {
     assert!(stderr.contains("wrongly scaled"), "{stderr}");
 }
 
-/// Known gap (issue 3): from a bare skin mesh with no keypoints, the fit of this supine,
-/// camera-frame body stops at about 0.17 m RMSE, because it starts from the standing rest
-/// pose and does not find the body's orientation.
+/// A bare skin mesh, no keypoints: the fit finds the supine, camera-frame body's orientation
+/// by itself (principal-axis starts).
 #[test]
-#[ignore = "known gap: skin-only fit of a supine camera-frame body does not converge (0.17 m RMSE)"]
 fn the_fitted_skin_fits_back_from_a_mesh_in_mm() {
     // The fitted skin, written as an OBJ in millimetres, fits back with --units mm.
     let (dir, body) = synth_and_fit();

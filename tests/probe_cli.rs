@@ -102,9 +102,6 @@ fn check_candidates(target: &Value) -> usize {
 }
 
 #[test]
-#[ignore = "known bug (issue 6): prior v2 extrapolates on the body model's rig (organ centroids \
-            about 15 cm too high) and places the liver's hepatic_dome outside the fitted skin, \
-            so ATI refuses the liver's full target list; see edge/tests/ati_landmarks.rs"]
 fn probe_and_anatomy_on_a_synthetic_observation() {
     let dir = tempfile::tempdir().expect("tempdir");
     let (obs, obj) = write_inputs(dir.path());

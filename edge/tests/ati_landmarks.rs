@@ -2,10 +2,10 @@
 //! the centroid and each landmark of every organ, on the body model at its default shape in
 //! its rest pose (a **synthetic** body), so that `same probe` can serve every default target.
 //!
-//! Ignored until the ARI prior is fixed (issue 6): on this body prior v2 places the heart and
-//! both lung centroids, and the liver's `hepatic_dome` and `gallbladder_fossa`, outside the
-//! skin. The cause is upstream of the landmarks: the regressors extrapolate on the body
-//! model's rig (centroids about 15 cm above the reference's, log-scales up to 1.8).
+//! This was issue 6's landmark bug: prior v2, conditioned on bone-label keypoints, read the
+//! body model's rig as an unseen skeleton and placed the heart, the lungs and two liver
+//! landmarks outside the skin. The prior is now conditioned on the rig of the body model
+//! fitted to each cohort skin (`ari::cohort::rig`).
 
 use nalgebra::Point3;
 use same_edge::ari::{Options, Prior};
@@ -15,8 +15,6 @@ use same_edge::body::{BodyModel, JointTransform, Pose};
 use same_schemas::{Frame, Mesh};
 
 #[test]
-#[ignore = "known bug (issue 6): prior v2 extrapolates on the body model's rig and places the \
-            heart, the lungs and two liver landmarks outside the skin"]
 fn every_prior_target_of_the_default_body_lies_inside_its_skin() {
     let model = BodyModel::committed().expect("body model");
     let shaped = model.shape(&default_macros()).expect("shape");

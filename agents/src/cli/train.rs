@@ -115,10 +115,14 @@ fn run_prior(args: &PriorArgs) -> anyhow::Result<ExitCode> {
         Step::Plan {
             subjects,
             structures,
-        } => bar.set_length((subjects + 1 + structures) as u64),
+        } => bar.set_length((2 * subjects + 1 + structures) as u64),
         Step::Importing(id) => {
             bar.inc(1);
             bar.set_message(format!("importing {id}"));
+        }
+        Step::FittingBody(id) => {
+            bar.inc(1);
+            bar.set_message(format!("fitting the body model to {id}"));
         }
         Step::Population => {
             bar.inc(1);

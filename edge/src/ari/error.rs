@@ -40,6 +40,9 @@ pub enum AriError {
         min_m: f64,
         max_m: f64,
     },
+    /// The body model could not be fitted to a subject's skin (its conditioning skeleton).
+    #[error("subject `{subject}`: body fit: {message}")]
+    BodyFit { subject: String, message: String },
     /// A rig or skeleton that lacks a joint the prior needs.
     #[error("the skeleton has no `{}` joint", .0.as_str())]
     MissingJoint(Joint),

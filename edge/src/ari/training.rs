@@ -16,16 +16,18 @@ use same_schemas::OrganKey;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
-use super::cohort::{CohortManifest, SubjectSource};
+use super::cohort::{CohortManifest, SubjectSource, rig};
 use super::error::AriError;
 use super::import::ImportConfig;
 use super::prior::{self, PriorAsset, Registrations, TrainConfig, sha256_hex};
 use super::recipe;
 use super::regress::Method;
+use crate::body::BodyModel;
 
-/// Bumped whenever registration (import, population, decomposition, templates) changes, so
-/// that older cache entries are not reused.
-pub const REGISTRATION_VERSION: u32 = 1;
+/// Bumped whenever registration (import, conditioning skeleton, population, decomposition,
+/// templates) changes, so that older cache entries are not reused. Version 2: skeletons from
+/// the body model fitted to each skin ([`rig`](super::cohort::rig)).
+pub const REGISTRATION_VERSION: u32 = 2;
 
 /// How to train from a cohort.
 #[derive(Debug, Clone, PartialEq)]
@@ -55,6 +57,8 @@ pub enum Step {
         structures: usize,
     },
     Importing(String),
+    /// Fitting the body model to a subject's skin (its conditioning skeleton).
+    FittingBody(String),
     Population,
     Registering(String),
     CacheHit(PathBuf),
@@ -102,12 +106,15 @@ fn file_digest(path: &Path) -> Result<String, AriError> {
 }
 
 /// The cache key of a training's registration: sha256 over [`REGISTRATION_VERSION`], the
-/// manifest text, every input file's sha256 (a mesh folder's files by name), the import
-/// parameters, the virtual population and the reference.
+/// body model's asset, the manifest text, every input file's sha256 (a mesh folder's files
+/// by name), the import parameters, the virtual population and the reference.
 pub fn cache_key(options: &TrainOptions, manifest: &CohortManifest) -> Result<String, AriError> {
     let mut h = Sha256::new();
     let text = std::fs::read(&options.manifest).map_err(|e| AriError::io(&options.manifest, e))?;
-    h.update(format!("v{REGISTRATION_VERSION}\n"));
+    h.update(format!(
+        "v{REGISTRATION_VERSION}\nbody model {}\n",
+        BodyModel::committed_sha256()
+    ));
     h.update(&text);
     for (id, source) in &manifest.subjects {
         h.update(format!("\n{id}\n"));
@@ -172,6 +179,14 @@ fn register(
         );
     }
     timings.push(("import".into(), t.elapsed()));
+    let t = Instant::now();
+    let model = BodyModel::committed()
+        .map_err(|e| err(&options.manifest, format!("the body model: {e}")))?;
+    for subject in &mut real {
+        progress(Step::FittingBody(subject.id.clone()));
+        rig::condition_on_rig(subject, &model)?;
+    }
+    timings.push(("body fits (conditioning skeletons)".into(), t.elapsed()));
     progress(Step::Population);
     let t = Instant::now();
     let subjects =

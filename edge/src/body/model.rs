@@ -19,6 +19,9 @@ type Skinning = (Matrix3<f64>, Vector3<f64>);
 /// Coefficients below this are treated as zero (round-off of the weight products).
 const MIN_COEFFICIENT: f64 = 1e-9;
 
+/// The committed asset's bytes.
+const COMMITTED_ASSET: &[u8] = include_bytes!("../../assets/body_model_v1.bin");
+
 /// The MakeHuman trunk-and-limbs body model.
 ///
 /// Positions are metres in the *model frame*: MakeHuman's axes, which are the `body` axes
@@ -34,7 +37,12 @@ pub struct BodyModel {
 impl BodyModel {
     /// The committed asset, compiled into the binary: run time needs no file.
     pub fn committed() -> Result<Self, BodyError> {
-        Self::from_asset_bytes(include_bytes!("../../assets/body_model_v1.bin"))
+        Self::from_asset_bytes(COMMITTED_ASSET)
+    }
+
+    /// Lowercase hex SHA-256 of the committed asset (what a fit to it depends on).
+    pub fn committed_sha256() -> String {
+        asset::sha256_hex(COMMITTED_ASSET)
     }
 
     /// Loads the committed asset at `path` (see [`asset`] for the format).

@@ -14,6 +14,7 @@
 //! metres, the scanner's (or library's) own origin, with body axes +x the subject's left,
 //! +y superior, +z anterior (see [`import`](super::import)).
 
+pub mod rig;
 pub mod virtual_population;
 
 use std::collections::BTreeMap;

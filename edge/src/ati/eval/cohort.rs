@@ -8,26 +8,22 @@ use same_schemas::OrganKey;
 
 use crate::ari::Prior;
 use crate::ari::bones::BONE_GROUPS;
-use crate::ari::cohort::Subject;
+use crate::ari::cohort::{Subject, rig};
 pub use crate::ari::cohort::virtual_population::Warp;
 use crate::ari::cohort::virtual_population::generate_warped;
 use crate::ari::import::labels::{LabelTable, TableKind};
 use crate::ari::import::{self, ImportConfig, nifti};
 use crate::ari::prior::{self, TrainConfig, sha256_hex};
+use crate::ari::recipe;
 use crate::ari::regress::Method;
+use crate::body::BodyModel;
 
 use super::phantom::Phantom;
 use super::{EVAL_ORGANS, EvalError, EvalSubject, Protocol, TrialRecord, evaluate_subject};
 
-/// Default virtual subjects per real subject (as for the committed prior).
-pub const VIRTUAL_PER_SUBJECT: usize = 24;
 /// By default virtual subjects `v0..v15` of each real one train the virtual-split prior;
 /// the rest are held out.
 pub const VIRTUAL_TRAINING: usize = 16;
-/// The seed of the virtual population (as for the committed prior).
-pub const POPULATION_SEED: u64 = 20_240_110;
-/// The ridge penalty of the committed prior.
-pub const RIDGE_LAMBDA: f64 = 1e-3;
 /// Reference BMI of the real phantoms, kg/m² (ICRP reference male 73 kg, 1.76 m; female
 /// 60 kg, 1.63 m; ICRP Publication 89 via Publication 110).
 pub fn reference_bmi(subject: &str) -> Option<f64> {
@@ -56,7 +52,12 @@ pub fn load_nifti(
     let config = ImportConfig::default();
     let table = LabelTable::read(labels, kind)?;
     let raw = nifti::read_labels(volume)?;
-    let subject = import::volume_subject(id, &raw, &table, &config)?;
+    let mut subject = import::volume_subject(id, &raw, &table, &config)?;
+    let model = BodyModel::committed().map_err(|e| EvalError::Subject {
+        subject: id.to_owned(),
+        message: format!("the body model: {e}"),
+    })?;
+    rig::condition_on_rig(&mut subject, &model)?;
     let phantom =
         Phantom::new(raw.resample_isotropic(config.voxel_m), &table).ok_or_else(|| {
             EvalError::Subject {
@@ -105,9 +106,9 @@ fn train_split(
         reference: reference.to_owned(),
         organs: organs.clone(),
         method: Method::Ridge {
-            lambda: RIDGE_LAMBDA,
+            lambda: recipe::RIDGE_LAMBDA,
         },
-        seed: Some(POPULATION_SEED),
+        seed: Some(recipe::POPULATION_SEED),
         sources: vec![format!("ATI evaluation split: {label}")],
         bones: BONE_GROUPS.to_vec(),
         baseline_organs: organs,
@@ -154,7 +155,7 @@ pub fn run(
         populations.push(generate_warped(
             &r.subject,
             protocol.virtual_per_subject,
-            POPULATION_SEED,
+            recipe::POPULATION_SEED,
         )?);
     }
     run.timings.push(("virtual population".into(), t.elapsed()));

@@ -105,7 +105,7 @@ impl Default for Protocol {
             breathing_m: (0.0111, 0.0048),
             trials_real: 20,
             trials_virtual: 5,
-            virtual_per_subject: cohort::VIRTUAL_PER_SUBJECT,
+            virtual_per_subject: crate::ari::recipe::VIRTUAL_PER_SUBJECT,
             virtual_training: cohort::VIRTUAL_TRAINING,
             seed: 20_240_110,
         }

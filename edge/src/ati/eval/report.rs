@@ -85,7 +85,7 @@ pub fn document(run: &EvalRun, protocol: &Protocol, meta: &DocumentMeta) -> Stri
         md,
         "* Virtual population: {} per real subject, seed {}; `v0..v{}` of each train the virtual-split prior, the other {} of each are held out (synthetic).",
         protocol.virtual_per_subject,
-        super::cohort::POPULATION_SEED,
+        crate::ari::recipe::POPULATION_SEED,
         protocol.virtual_training.saturating_sub(1),
         protocol
             .virtual_per_subject

@@ -15,9 +15,14 @@
 //! iterations (forward-difference Jacobian, Marquardt damping, macros boxed to `[0, 1]`).
 //! Everything is deterministic: the same inputs give bit-identical outputs.
 //!
-//! Without keypoints ([`fit_skin`]) the initial rotation is [`FitOptions::initial_rotation`]
-//! (the identity: a subject whose `world` axes are the `body` axes, as in the HuBMAP frame),
-//! and the initial translation aligns the bounding-box centres.
+//! Without keypoints ([`fit_skin`]) the initial rotation comes from
+//! [`FitOptions::initial_orientation`]. By default ([`InitialOrientation::PrincipalAxes`])
+//! the fit does not assume that the skin is upright: it maps the principal axes of the
+//! model's rest skin onto those of the observed skin, tries the four proper rotations that
+//! do so (the long axis either way up, the lateral axis either way round), runs one surface
+//! round from each and continues from the lowest skin RMSE, ties to the first. A standing
+//! CT skin and a supine skin seen from above fit alike. The initial translation aligns the
+//! bounding-box centres.
 
 mod error;
 mod fitted;
@@ -27,7 +32,7 @@ mod objective;
 pub mod observation;
 mod params;
 
-use nalgebra::{Matrix3, Point3, Rotation3, UnitQuaternion, Vector3};
+use nalgebra::{DVector, Matrix3, Point3, Rotation3, UnitQuaternion, Vector3};
 use same_schemas::{FitQuality, Keypoint3d, MacroParameters};
 
 pub use error::FitError;
@@ -66,8 +71,8 @@ pub struct FitOptions {
     pub initial_macros: MacroParameters,
     /// Joints whose local rotation is free (model bone names).
     pub joints: Vec<String>,
-    /// Placement rotation model → `world` to start from when there are no keypoints.
-    pub initial_rotation: UnitQuaternion<f64>,
+    /// How to find the body's orientation when there are no keypoints.
+    pub initial_orientation: InitialOrientation,
     /// Keypoints below this confidence are ignored.
     pub min_confidence: f64,
     /// Usable keypoints required when keypoints are the only data (or are given at all).
@@ -114,7 +119,7 @@ impl Default for FitOptions {
             free_macros: vec![Macro::Gender, Macro::Muscle, Macro::Weight, Macro::Height],
             initial_macros: default_macros(),
             joints: DEFAULT_JOINTS.iter().map(|s| (*s).to_owned()).collect(),
-            initial_rotation: UnitQuaternion::identity(),
+            initial_orientation: InitialOrientation::PrincipalAxes,
             min_confidence: 0.3,
             min_keypoints: 6,
             keypoint_weight: 1.0,
@@ -134,6 +139,15 @@ impl Default for FitOptions {
             inflation: true,
         }
     }
+}
+
+/// How a fit without keypoints starts its placement rotation (model → `world`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum InitialOrientation {
+    /// Start from this rotation.
+    Given(UnitQuaternion<f64>),
+    /// Search the rotations that align the principal axes (see the module documentation).
+    PrincipalAxes,
 }
 
 /// Fits to 3D keypoints alone.
@@ -182,27 +196,25 @@ pub fn fit<'m>(
         .collect::<Result<Vec<_>, _>>()?;
 
     let rest = model.shape(&options.initial_macros)?;
-    let (base_rotation, translation) = if terms.is_empty() {
+    let starts: Vec<(UnitQuaternion<f64>, Vector3<f64>)> = if terms.is_empty() {
         let Some(s) = skin else {
             return Err(FitError::TooFewKeypoints {
                 usable: 0,
                 needed: options.min_keypoints,
             });
         };
-        let centre = |pts: &mut dyn Iterator<Item = Point3<f64>>| {
-            let (lo, hi) = pts.fold(
-                (
-                    Point3::from([f64::INFINITY; 3]),
-                    Point3::from([f64::NEG_INFINITY; 3]),
-                ),
-                |(lo, hi), p| (lo.inf(&p), hi.sup(&p)),
-            );
-            nalgebra::center(&lo, &hi)
+        let rotations = match options.initial_orientation {
+            InitialOrientation::Given(r) => vec![r],
+            // A flat or collinear skin has no principal frame: start upright.
+            InitialOrientation::PrincipalAxes => principal_alignments(rest.skin(), s.vertices())
+                .unwrap_or_else(|| vec![UnitQuaternion::identity()]),
         };
-        let model_centre = centre(&mut rest.skin().iter().copied());
-        let skin_centre = centre(&mut s.vertices().iter().copied());
-        let r0 = options.initial_rotation;
-        (r0, skin_centre.coords - r0 * model_centre.coords)
+        let model_centre = box_centre(rest.skin());
+        let skin_centre = box_centre(s.vertices());
+        rotations
+            .into_iter()
+            .map(|r| (r, skin_centre.coords - r * model_centre.coords))
+            .collect()
     } else {
         let heads: Vec<Point3<f64>> = rest.rest_joints().iter().map(|j| j.head).collect();
         let model_points: Vec<Point3<f64>> = terms
@@ -213,40 +225,61 @@ pub fn fit<'m>(
                 ModelPoint::Vertex(v) => rest.skin()[v as usize],
             })
             .collect();
-        kabsch(&model_points, &terms)?
+        vec![kabsch(&model_points, &terms)?]
     };
-    let layout = Layout {
+    let layout_from = |base_rotation: UnitQuaternion<f64>| Layout {
         macros: options.free_macros.clone(),
-        joints,
+        joints: joints.clone(),
         joint_count: model.joint_count(),
         fixed: options.initial_macros,
         base_rotation,
         inflation: options.inflation && skin.is_some(),
     };
-    let mut x = layout.initial(&options.initial_macros, &translation);
-    let steps = layout.steps();
-    let bounds = layout.bounds();
     let mut iterations = 0u32;
     let mut converged = false;
-
-    if !terms.is_empty() {
-        let mut stage = Objective::new(model, layout.clone(), options.clone(), terms.clone(), None);
-        for _ in 0..options.keypoint_rounds {
+    // One surface round (or nothing without a skin) from each start; keep the best.
+    let mut best: Option<(f64, Objective<'_, '_>, DVector<f64>)> = None;
+    for (base_rotation, translation) in starts {
+        let layout = layout_from(base_rotation);
+        let mut x = layout.initial(&options.initial_macros, &translation);
+        let steps = layout.steps();
+        let bounds = layout.bounds();
+        if !terms.is_empty() {
+            let mut stage =
+                Objective::new(model, layout.clone(), options.clone(), terms.clone(), None);
+            for _ in 0..options.keypoint_rounds {
+                stage.update_correspondences(&x)?;
+                let report = lm::minimise(
+                    &mut stage,
+                    &mut x,
+                    &steps,
+                    &bounds,
+                    options.keypoint_iterations,
+                )?;
+                iterations += report.iterations;
+                converged = report.converged;
+            }
+        }
+        let mut stage = Objective::new(model, layout, options.clone(), terms.clone(), observed.as_ref());
+        let mut rmse = 0.0;
+        if stage.has_skin() && options.surface_rounds > 0 {
             stage.update_correspondences(&x)?;
-            let report = lm::minimise(
-                &mut stage,
-                &mut x,
-                &steps,
-                &bounds,
-                options.keypoint_iterations,
-            )?;
+            let report = lm::minimise(&mut stage, &mut x, &steps, &bounds, options.surface_iterations)?;
             iterations += report.iterations;
             converged = report.converged;
+            rmse = stage.update_correspondences(&x)?.1.unwrap_or(f64::INFINITY);
+        }
+        if best.as_ref().is_none_or(|(b, _, _)| rmse < *b) {
+            best = Some((rmse, stage, x));
         }
     }
-    let mut stage = Objective::new(model, layout, options.clone(), terms, observed);
+    let Some((_, mut stage, mut x)) = best else {
+        return Err(FitError::Options("no initial placement".into()));
+    };
     if stage.has_skin() {
-        for _ in 0..options.surface_rounds {
+        let steps = stage.layout().steps();
+        let bounds = stage.layout().bounds();
+        for _ in 1..options.surface_rounds {
             stage.update_correspondences(&x)?;
             let report = lm::minimise(
                 &mut stage,
@@ -380,6 +413,64 @@ fn observed_skin<'s>(
         parry,
         samples: (0..n as u32).step_by(stride).collect(),
     })
+}
+
+/// Centre of the bounding box of `points`.
+fn box_centre(points: &[Point3<f64>]) -> Point3<f64> {
+    let (lo, hi) = points.iter().fold(
+        (
+            Point3::from([f64::INFINITY; 3]),
+            Point3::from([f64::NEG_INFINITY; 3]),
+        ),
+        |(lo, hi), p| (lo.inf(p), hi.sup(p)),
+    );
+    nalgebra::center(&lo, &hi)
+}
+
+/// Principal axes of `points` (columns, by decreasing variance, right-handed), or `None`
+/// when the two smallest variances do not separate a frame (a flat or collinear cloud).
+fn principal_axes(points: &[Point3<f64>]) -> Option<Matrix3<f64>> {
+    if points.len() < 4 {
+        return None;
+    }
+    let n = points.len() as f64;
+    let mean = points.iter().map(|p| p.coords).sum::<Vector3<f64>>() / n;
+    let cov = points
+        .iter()
+        .map(|p| (p.coords - mean) * (p.coords - mean).transpose())
+        .sum::<Matrix3<f64>>()
+        / n;
+    let eigen = cov.symmetric_eigen();
+    let mut order = [0usize, 1, 2];
+    order.sort_by(|&a, &b| eigen.eigenvalues[b].total_cmp(&eigen.eigenvalues[a]));
+    let values = order.map(|i| eigen.eigenvalues[i]);
+    if !(values[2] > 1e-9 * values[0] && values[0] > 0.0) {
+        return None;
+    }
+    let first = eigen.eigenvectors.column(order[0]).into_owned();
+    let second = eigen.eigenvectors.column(order[1]).into_owned();
+    Some(Matrix3::from_columns(&[first, second, first.cross(&second)]))
+}
+
+/// The four proper rotations that map the principal axes of `model` onto those of
+/// `observed`: the first two axes each either way, the third following (see the module
+/// documentation), in a fixed order.
+fn principal_alignments(
+    model: &[Point3<f64>],
+    observed: &[Point3<f64>],
+) -> Option<Vec<UnitQuaternion<f64>>> {
+    let a = principal_axes(model)?;
+    let b = principal_axes(observed)?;
+    Some(
+        [(1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)]
+            .into_iter()
+            .map(|(s1, s2)| {
+                let flip = Matrix3::from_diagonal(&Vector3::new(s1, s2, s1 * s2));
+                let r = b * flip * a.transpose();
+                UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r))
+            })
+            .collect(),
+    )
 }
 
 /// The rigid motion `(R, t)` minimising `Σ w ‖R a + t − b‖²` (weighted Kabsch).

@@ -83,7 +83,7 @@ pub(super) struct Objective<'m, 's> {
     /// surface keypoint the stretch of the camera ray from the model's skin to the model
     /// point. Fixed within one LM solve.
     keypoint_offset: Vec<Vector3<f64>>,
-    skin: Option<ObservedSkin<'s>>,
+    skin: Option<&'s ObservedSkin<'s>>,
     /// Model vertices sampled for `E_m2s`.
     model_samples: Vec<u32>,
     /// Skin vertices skinned at each evaluation: keypoint and correspondence vertices.
@@ -116,7 +116,7 @@ impl<'m, 's> Objective<'m, 's> {
         layout: Layout,
         options: FitOptions,
         keypoints: Vec<KeypointTerm>,
-        skin: Option<ObservedSkin<'s>>,
+        skin: Option<&'s ObservedSkin<'s>>,
     ) -> Self {
         let stride = options.model_stride.max(1);
         let model_samples = (0..model.skin_vertex_count() as u32)
