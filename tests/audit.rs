@@ -118,7 +118,7 @@ fn a_demo_session_audits_bit_for_bit_and_tampering_is_named() {
         );
     }
 
-    // One byte of a probe initialization: the last digit of its first target's `p_tar[0]`.
+    // One byte of a probe initialization: a digit of its first target's `p_tar[0]`.
     let probe = first_of(&file, MessageKind::ProbeInit);
     let probe_id = probe
         .decode()
@@ -135,16 +135,19 @@ fn a_demo_session_audits_bit_for_bit_and_tampering_is_named() {
                 .iter()
                 .position(|b| !(b.is_ascii_digit() || b"-.eE+".contains(b)))
                 .expect("a number");
-            let last = (start..start + len)
-                .rev()
-                .find(|&i| p[i].is_ascii_digit())
-                .expect("a digit");
-            p[last] = if p[last] == b'9' { b'8' } else { p[last] + 1 };
+            // The third digit after the decimal point: a change far above the last digit,
+            // which at 17 significant digits may not change the `f64`.
+            let point = (start..start + len)
+                .find(|&i| p[i] == b'.')
+                .expect("a decimal point");
+            let digit = point + 3;
+            assert!(p[digit].is_ascii_digit(), "a digit");
+            p[digit] = if p[digit] == b'9' { b'8' } else { p[digit] + 1 };
             p
         })
     });
     let (ok, r) = audit(&flipped, &[]);
-    assert!(!ok, "a flipped byte fails the audit");
+    assert!(!ok, "a flipped byte fails the audit: {r:#}");
     let bad = mismatches(&r);
     assert_eq!(bad.len(), 1, "{r:#}");
     assert_eq!(bad[0]["message_id"], probe_id.as_str());

@@ -89,9 +89,7 @@ async fn first<T>(
 }
 
 /// The edge's answer to a session's target, computed from the camera observation: a probe
-/// initialization, or the error report of a later stage, never of the camera stage. (Known
-/// gap, issue 6: the keypoint-only body fit of a supine camera-frame body can put the target
-/// outside the observed skin, which ATI then refuses.)
+/// initialization, or the error report of a stage (then the test fails with its text).
 fn answer(m: AnyMessage) -> Option<Result<same_schemas::ProbeInitialization, String>> {
     match m {
         AnyMessage::ProbeInit(p) => Some(Ok(*p)),
@@ -213,18 +211,20 @@ async fn camera_frames_and_ros_camera_topics_become_observations() {
         unreachable!()
     };
     bus.publish(t.as_ref()).await.expect("publish target");
-    match first(&seen, &r.session, answer).await {
-        Ok(probe) => {
-            assert!(
-                probe
-                    .envelope
-                    .parents
-                    .contains(&observation.envelope.message_id)
-            );
-            assert!(probe.synthetic, "computed from a synthetic frame");
-        }
-        Err(refusal) => eprintln!("camera-frame session answered with a refusal: {refusal}"),
-    }
+    let probe = first(&seen, &r.session, answer)
+        .await
+        .expect("the camera-frame session gets a probe initialization");
+    assert!(
+        probe
+            .envelope
+            .parents
+            .contains(&observation.envelope.message_id)
+    );
+    assert!(probe.synthetic, "computed from a synthetic frame");
+    assert!(
+        probe.targets.iter().any(|t| !t.candidates.is_empty()),
+        "candidates on the observed skin"
+    );
 
     // 2. A ROS 2 camera: colour, registered depth and info as CDR on the bridge's keys.
     let stamp = now_ns();
@@ -276,9 +276,15 @@ async fn camera_frames_and_ros_camera_topics_become_observations() {
     let ros_id: MessageId = ros_frame.envelope.message_id.clone();
     assert_eq!(observation.camera_message, Some(ros_id));
     assert_eq!(observation.source, ObservationSource::Synthetic);
-    if let Err(refusal) = first(&seen, &r.session, answer).await {
-        eprintln!("ROS-camera session answered with a refusal: {refusal}");
-    }
+    let probe = first(&seen, &r.session, answer)
+        .await
+        .expect("the ROS-camera session gets a probe initialization");
+    assert!(
+        probe
+            .envelope
+            .parents
+            .contains(&observation.envelope.message_id)
+    );
 
     let _ = stop_tx.send(());
     edge.await.expect("edge task").expect("edge agent");

@@ -2,21 +2,21 @@
 //! with three complaints, the cloud agent (CSG), the edge agent (body fit, ARI, ATI), a
 //! scripted robot that reports outcomes, and the recorder writing MCAP.
 //!
-//! The body observation is **synthetic**: the committed body model at its default shape,
-//! with keypoints taken from the model's landmark table. Every message says so.
+//! The body observation is **synthetic**: an RGB-D frame of the committed body model, supine
+//! under a ceiling camera, rendered by `same_edge::synth` ([`synthetic_observation`]). Every
+//! message says so.
 
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Duration;
 
 use same_cloud::ground::Grounder;
-use same_edge::body::fit::{Landmarks, ModelPoint, default_macros};
-use same_edge::body::{BodyModel, JointTransform, Pose};
-use same_edge::mesh_io::vertex_normals;
+use same_edge::body::BodyModel;
+use same_edge::synth::{SceneOptions, Sex, SubjectSpec, render, shape_subject};
 use same_schemas::{
-    AgentId, AnyMessage, AssetRef, BodyObservation, Complaint, ComplaintId, DepthStatus, Envelope,
-    Frame, KeyFilter, Keypoint3d, Mesh, MessageKind, ObservationSource, Outcome,
-    ProbeInitialization, Route, SCHEMA_VERSION, Sender, SenderRole, SkinSurface, VerdictSource,
+    AgentId, AnyMessage, AssetRef, BodyObservation, Complaint, ComplaintId, Envelope, KeyFilter,
+    MessageKind, Outcome, ProbeInitialization, Route, SCHEMA_VERSION, Sender, SenderRole,
+    VerdictSource,
 };
 
 use crate::cloud_agent::CloudAgent;
@@ -34,66 +34,22 @@ pub const COMPLAINTS: [&str; 3] = [
     "I have felt tired and unwell for weeks with some discomfort in my tummy",
 ];
 
-/// A synthetic observation of the committed body model at its default shape, standing in
-/// `world` (the model frame, metres): keypoints from the landmark table, skin with normals.
-///
-/// The rendered RGB-D observation of a supine body (`same synth`, `same_edge::synth`) is the
-/// camera's view; the demo keeps this one until ARI and ATI are validated on supine,
-/// camera-frame bodies (liver landmarks currently fall outside the fitted skin there).
+/// The demo's **synthetic** body observation: one frame rendered by [`same_edge::synth`]
+/// from the committed body model ([`DEMO_SUBJECT`], supine under the ceiling camera of
+/// [`SceneOptions::default`], seed 0), as the camera front end delivers it: keypoints
+/// back-projected from the rendered depth and the organized skin cloud, in `camera`, metres.
 pub fn synthetic_observation(
     model: &BodyModel,
     envelope: Envelope,
 ) -> anyhow::Result<BodyObservation> {
-    let shaped = model.shape(&default_macros())?;
-    let posed = shaped.pose(&Pose::rest(model.joint_count(), JointTransform::identity()))?;
-    let rig = posed.rig();
-    let head = |i: usize| rig.joints[i].head;
-    let landmarks = Landmarks::new(model)?;
-    let keypoints_3d = landmarks
-        .iter()
-        .map(|(name, point)| {
-            let position = match point {
-                ModelPoint::Joint(i) => head(i),
-                ModelPoint::Midpoint(a, b) => {
-                    let (p, q) = (head(a), head(b));
-                    [
-                        (p[0] + q[0]) / 2.0,
-                        (p[1] + q[1]) / 2.0,
-                        (p[2] + q[2]) / 2.0,
-                    ]
-                }
-                ModelPoint::Vertex(v) => posed.skin()[v as usize].coords.into(),
-            };
-            Keypoint3d {
-                name,
-                position,
-                confidence: 0.95,
-                depth: DepthStatus::Geometric,
-            }
-        })
-        .collect();
-    let triangles = model.skin_triangles().to_vec();
-    let normals = vertex_normals(posed.skin(), &triangles);
-    let f32x3 = |x: f64, y: f64, z: f64| [x as f32, y as f32, z as f32];
-    let skin = Mesh {
-        frame: Frame::World,
-        vertices: posed.skin().iter().map(|p| f32x3(p.x, p.y, p.z)).collect(),
-        triangles,
-        normals: Some(normals.iter().map(|n| f32x3(n.x, n.y, n.z)).collect()),
-    };
-    Ok(BodyObservation {
-        schema_version: SCHEMA_VERSION,
-        envelope,
-        frame: Frame::World,
-        source: ObservationSource::Synthetic,
-        camera_message: None,
-        image_size: None,
-        keypoints_2d: Vec::new(),
-        keypoints_3d,
-        skin: Some(SkinSurface::Mesh { mesh: skin }),
-        synthetic: true,
-    })
+    let (sex, height_m, bmi) = DEMO_SUBJECT;
+    let subject = shape_subject(model, &SubjectSpec::new(sex, height_m, bmi))?;
+    let frame = render(model, &subject, &SceneOptions::default())?;
+    Ok(frame.to_observation(envelope))
 }
+
+/// The demo's synthetic subject: sex, stature (m) and BMI (kg/m²).
+pub const DEMO_SUBJECT: (Sex, f64, f64) = (Sex::Female, 1.65, 23.0);
 
 /// The scripted robot's outcome for a probe initialization: the robot policy's choice, with
 /// the scripted `s_align` verdict ([`VerdictRule::Alignment`]). Synthetic.

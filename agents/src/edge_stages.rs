@@ -7,7 +7,7 @@ use std::time::Instant;
 use same_edge::ari::{Options as AriOptions, Prior};
 use same_edge::ati::{Ati, AtiConfig, AtiInput, AtiRequest, CameraToRobotBase};
 use same_edge::body::BodyModel;
-use same_edge::body::fit::{FitOptions, fit_keypoints};
+use same_edge::body::fit::{FitOptions, fit_observation};
 use same_schemas::{
     AnatomyState, AssetKind, AssetRef, BodyObservation, BodyState, Envelope, Frame, GroundedTarget,
     ProbeInitialization, Producer, SCHEMA_VERSION, StageLatency, Transform,
@@ -190,11 +190,7 @@ impl EdgeStages {
         };
 
         let t = Instant::now();
-        let fitted = fit_keypoints(
-            &self.model,
-            &observation.keypoints_3d,
-            &FitOptions::default(),
-        )?;
+        let fitted = fit_observation(&self.model, observation, &FitOptions::default())?;
         let skin = fitted.skin()?;
         let posed_rig = fitted.posed_rig()?;
         let fit_latency = timed("body.fit", t);

@@ -94,17 +94,18 @@ pub fn condition_on_rig(
     });
     let conditioning = match &subject.skin {
         Some(surface) if height_m >= MIN_BODY_HEIGHT_M => {
-            let skin = TriMesh::new(&subject.id, surface.vertices(), surface.triangles())
-                .map_err(|source| AriError::Mesh {
+            let skin = TriMesh::new(&subject.id, surface.vertices(), surface.triangles()).map_err(
+                |source| AriError::Mesh {
                     path: subject.id.clone().into(),
                     source,
-                })?;
+                },
+            )?;
             let fit_err = |message: String| AriError::BodyFit {
                 subject: subject.id.clone(),
                 message,
             };
-            let fitted =
-                fit_skin(model, &skin, &FitOptions::default()).map_err(|e| fit_err(e.to_string()))?;
+            let fitted = fit_skin(model, &skin, &FitOptions::default())
+                .map_err(|e| fit_err(e.to_string()))?;
             let rig = fitted.posed_rig().map_err(|e| fit_err(e.to_string()))?;
             let skeleton = Skeleton::from_rig(&rig)?;
             let bone_offsets_m = Joint::ALL
@@ -174,8 +175,10 @@ mod tests {
         let truth = Skeleton::from_rig(&posed.rig()).expect("skeleton");
         let mut s = subject(posed.skin().to_vec(), model.skin_triangles().to_vec());
         // A bone keypoint 3 cm from the rig's left hip is reported, not used.
-        s.skeleton
-            .set(Joint::LeftHip, truth.joint(Joint::LeftHip) + nalgebra::Vector3::x() * 0.03);
+        s.skeleton.set(
+            Joint::LeftHip,
+            truth.joint(Joint::LeftHip) + nalgebra::Vector3::x() * 0.03,
+        );
         let c = condition_on_rig(&mut s, &model).expect("conditioning");
         let Conditioning::Fitted {
             skin_rmse_m,
@@ -191,7 +194,10 @@ mod tests {
             assert!(d < 0.01, "{}: {d} m from the truth", j.as_str());
         }
         assert_eq!(bone_offsets_m.len(), 1);
-        assert!((bone_offsets_m[0].1 - 0.03).abs() < 0.01, "{bone_offsets_m:?}");
+        assert!(
+            (bone_offsets_m[0].1 - 0.03).abs() < 0.01,
+            "{bone_offsets_m:?}"
+        );
         assert!(s.notes.last().expect("note").contains("left_hip"));
     }
 

@@ -8,9 +8,9 @@ use same_schemas::OrganKey;
 
 use crate::ari::Prior;
 use crate::ari::bones::BONE_GROUPS;
-use crate::ari::cohort::{Subject, rig};
 pub use crate::ari::cohort::virtual_population::Warp;
 use crate::ari::cohort::virtual_population::generate_warped;
+use crate::ari::cohort::{Subject, rig};
 use crate::ari::import::labels::{LabelTable, TableKind};
 use crate::ari::import::{self, ImportConfig, nifti};
 use crate::ari::prior::{self, TrainConfig, sha256_hex};

@@ -260,11 +260,23 @@ pub fn fit<'m>(
                 converged = report.converged;
             }
         }
-        let mut stage = Objective::new(model, layout, options.clone(), terms.clone(), observed.as_ref());
+        let mut stage = Objective::new(
+            model,
+            layout,
+            options.clone(),
+            terms.clone(),
+            observed.as_ref(),
+        );
         let mut rmse = 0.0;
         if stage.has_skin() && options.surface_rounds > 0 {
             stage.update_correspondences(&x)?;
-            let report = lm::minimise(&mut stage, &mut x, &steps, &bounds, options.surface_iterations)?;
+            let report = lm::minimise(
+                &mut stage,
+                &mut x,
+                &steps,
+                &bounds,
+                options.surface_iterations,
+            )?;
             iterations += report.iterations;
             converged = report.converged;
             rmse = stage.update_correspondences(&x)?.1.unwrap_or(f64::INFINITY);
@@ -449,7 +461,11 @@ fn principal_axes(points: &[Point3<f64>]) -> Option<Matrix3<f64>> {
     }
     let first = eigen.eigenvectors.column(order[0]).into_owned();
     let second = eigen.eigenvectors.column(order[1]).into_owned();
-    Some(Matrix3::from_columns(&[first, second, first.cross(&second)]))
+    Some(Matrix3::from_columns(&[
+        first,
+        second,
+        first.cross(&second),
+    ]))
 }
 
 /// The four proper rotations that map the principal axes of `model` onto those of
