@@ -248,7 +248,10 @@ fn build_prior_v2() {
         seed: recipe::POPULATION_SEED,
         reference: None,
         method: recipe::method(),
-        sources: vec!["data/anatomy/icrp110 AM, AF (ICRP Publication 110)".into()],
+        sources: vec![
+            "data/anatomy/icrp110 AM, AF (ICRP Publication 110)".into(),
+            "data/anatomy/hubmap_vh_male (HuBMAP Visible Human male, CC BY 4.0)".into(),
+        ],
         cache_dir: None,
     };
     let t = Instant::now();

@@ -95,8 +95,15 @@ fn icrp_hips_against_femoral_heads() {
             ("skin only", &alone, alone_s),
             ("skin + skeletal keypoints", &with, with_s),
         ] {
-            let l = (head(&model, fitted, "upperleg01.L") - truth_l).norm();
-            let r = (head(&model, fitted, "upperleg01.R") - truth_r).norm();
+            let dl = head(&model, fitted, "upperleg01.L") - truth_l;
+            let dr = head(&model, fitted, "upperleg01.R") - truth_r;
+            let (l, r) = (dl.norm(), dr.norm());
+            // Body axes: +x the subject's left, +y superior, +z anterior.
+            println!(
+                "ICRP {id} {label}: hip offset (x, y, z) L {:.0?} R {:.0?} mm",
+                (dl * 1e3).as_slice(),
+                (dr * 1e3).as_slice()
+            );
             println!(
                 "ICRP {id} {label}: hip error L {:.1} mm, R {:.1} mm; skin rmse {:.1} mm; keypoint rmse {:.1} mm; femoral heads L {:.0?} R {:.0?} mm; macros {:?}; inflation {:.1} mm; {} keypoints; import {import_s:.1} s, fit {secs:.1} s",
                 l * 1e3,

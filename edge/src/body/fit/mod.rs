@@ -19,9 +19,11 @@
 //! [`FitOptions::initial_orientation`]. By default ([`InitialOrientation::PrincipalAxes`])
 //! the fit does not assume that the skin is upright: it maps the principal axes of the
 //! model's rest skin onto those of the observed skin, tries the four proper rotations that
-//! do so (the long axis either way up, the lateral axis either way round), runs one surface
-//! round from each and continues from the lowest skin RMSE, ties to the first. A standing
-//! CT skin and a supine skin seen from above fit alike. The initial translation aligns the
+//! do so (the long axis either way up, the lateral axis either way round), nearest the
+//! identity first, runs the whole fit from each and keeps the lowest skin RMSE (ties: the
+//! earlier start). One surface round is not enough to choose: front and back differ only
+//! after the limbs have moved. A standing CT skin and a supine skin seen from above fit alike,
+//! at four times the cost of one fit. The initial translation aligns the
 //! bounding-box centres.
 
 mod error;
@@ -237,7 +239,7 @@ pub fn fit<'m>(
     };
     let mut iterations = 0u32;
     let mut converged = false;
-    // One surface round (or nothing without a skin) from each start; keep the best.
+    // The whole fit from each start; keep the lowest skin RMSE (ties: the earlier start).
     let mut best: Option<(f64, Objective<'_, '_>, DVector<f64>)> = None;
     for (base_rotation, translation) in starts {
         let layout = layout_from(base_rotation);
@@ -268,42 +270,28 @@ pub fn fit<'m>(
             observed.as_ref(),
         );
         let mut rmse = 0.0;
-        if stage.has_skin() && options.surface_rounds > 0 {
-            stage.update_correspondences(&x)?;
-            let report = lm::minimise(
-                &mut stage,
-                &mut x,
-                &steps,
-                &bounds,
-                options.surface_iterations,
-            )?;
-            iterations += report.iterations;
-            converged = report.converged;
+        if stage.has_skin() {
+            for _ in 0..options.surface_rounds {
+                stage.update_correspondences(&x)?;
+                let report = lm::minimise(
+                    &mut stage,
+                    &mut x,
+                    &steps,
+                    &bounds,
+                    options.surface_iterations,
+                )?;
+                iterations += report.iterations;
+                converged = report.converged;
+            }
             rmse = stage.update_correspondences(&x)?.1.unwrap_or(f64::INFINITY);
         }
         if best.as_ref().is_none_or(|(b, _, _)| rmse < *b) {
             best = Some((rmse, stage, x));
         }
     }
-    let Some((_, mut stage, mut x)) = best else {
+    let Some((_, mut stage, x)) = best else {
         return Err(FitError::Options("no initial placement".into()));
     };
-    if stage.has_skin() {
-        let steps = stage.layout().steps();
-        let bounds = stage.layout().bounds();
-        for _ in 1..options.surface_rounds {
-            stage.update_correspondences(&x)?;
-            let report = lm::minimise(
-                &mut stage,
-                &mut x,
-                &steps,
-                &bounds,
-                options.surface_iterations,
-            )?;
-            iterations += report.iterations;
-            converged = report.converged;
-        }
-    }
     let (keypoint_rmse_m, skin_rmse_m) = stage.update_correspondences(&x)?;
     let quality = FitQuality {
         keypoint_rmse_m,
@@ -470,14 +458,14 @@ fn principal_axes(points: &[Point3<f64>]) -> Option<Matrix3<f64>> {
 
 /// The four proper rotations that map the principal axes of `model` onto those of
 /// `observed`: the first two axes each either way, the third following (see the module
-/// documentation), in a fixed order.
+/// documentation), by increasing angle from the identity.
 fn principal_alignments(
     model: &[Point3<f64>],
     observed: &[Point3<f64>],
 ) -> Option<Vec<UnitQuaternion<f64>>> {
     let a = principal_axes(model)?;
     let b = principal_axes(observed)?;
-    Some(
+    let mut rotations: Vec<UnitQuaternion<f64>> =
         [(1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)]
             .into_iter()
             .map(|(s1, s2)| {
@@ -485,8 +473,10 @@ fn principal_alignments(
                 let r = b * flip * a.transpose();
                 UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r))
             })
-            .collect(),
-    )
+            .collect();
+    // Nearest the upright start first, so that ties keep the body upright.
+    rotations.sort_by(|p, q| p.angle().total_cmp(&q.angle()));
+    Some(rotations)
 }
 
 /// The rigid motion `(R, t)` minimising `Σ w ‖R a + t − b‖²` (weighted Kabsch).
