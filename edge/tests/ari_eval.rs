@@ -84,7 +84,7 @@ fn smoke_eval_on_synthetic_phantoms() {
         virtual_training: 3,
         ..Protocol::default()
     };
-    let out = run(&reals, &protocol, |_| {}).unwrap();
+    let out = run(&reals, &[], &protocol, |_| {}).unwrap();
     assert!(out.skipped.is_empty(), "{:?}", out.skipped);
 
     // Two leave-one-out priors, each trained without its subject, on the other and its
@@ -159,7 +159,7 @@ fn smoke_eval_on_synthetic_phantoms() {
         assert!(md.contains(needle), "{needle} in\n{md}");
     }
     // Seeded and deterministic: the same protocol gives the same records and priors.
-    let again = run(&reals, &protocol, |_| {}).unwrap();
+    let again = run(&reals, &[], &protocol, |_| {}).unwrap();
     assert_eq!(out.records, again.records);
     let hashes = |r: &same_edge::ari::eval::AriEvalRun| {
         r.priors
@@ -168,6 +168,37 @@ fn smoke_eval_on_synthetic_phantoms() {
             .collect::<Vec<_>>()
     };
     assert_eq!(hashes(&out), hashes(&again));
+}
+
+/// A training-only subject (no phantom) and its virtual subjects train every prior and are
+/// never scored.
+#[test]
+fn training_only_subjects_train_every_prior_unscored() {
+    let reals = vec![
+        subject("synthetic_a", 1.0, 0.0),
+        subject("synthetic_b", 1.08, 0.015),
+    ];
+    let extra = subject("synthetic_c", 0.95, -0.01).subject;
+    let protocol = Protocol {
+        virtual_per_subject: 3,
+        virtual_training: 2,
+        ..Protocol::default()
+    };
+    let out = run(&reals, std::slice::from_ref(&extra), &protocol, |_| {}).unwrap();
+    assert!(out.skipped.is_empty(), "{:?}", out.skipped);
+    let n = 1 + protocol.virtual_per_subject;
+    assert_eq!(out.priors[0].training_subjects, 2 * n);
+    assert_eq!(out.priors[1].training_subjects, 2 * n);
+    assert_eq!(
+        out.priors[2].training_subjects,
+        2 * (1 + protocol.virtual_training) + n
+    );
+    assert!(
+        out.records
+            .iter()
+            .all(|r| !r.subject.starts_with("synthetic_c")),
+        "the training-only subject is not scored"
+    );
 }
 
 /// Training in two phases through a JSON round trip of the registrations (what the cache of
@@ -207,40 +238,4 @@ fn cached_registrations_refit_bit_identically() {
     let changed = prior::fit(&back, &ols).unwrap();
     assert_eq!(changed.method, regress::Method::Ols);
     assert_ne!(changed.to_bytes().unwrap(), direct);
-}
-
-/// The full evaluation on the ICRP phantoms through the library path of `same eval ari`
-/// (same functions, same defaults): `cargo test -p same-edge --test ari_eval -- --ignored
-/// full_eval_icrp --nocapture` prints the tables.
-#[test]
-#[ignore = "needs data/anatomy; minutes"]
-fn full_eval_icrp() {
-    let icrp =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/anatomy/icrp110");
-    let t = std::time::Instant::now();
-    let reals = same_edge::ati::eval::cohort::load_icrp(&icrp).unwrap();
-    eprintln!("import {:?}", t.elapsed());
-    let import_s = t.elapsed().as_secs_f64();
-    let out = run(&reals, &Protocol::default(), |s| eprintln!("{s}")).unwrap();
-    eprintln!("{:?}\n{:?}", out.timings, out.skipped);
-    println!("{}", report::tables(&out));
-    if let Some(path) = std::env::var_os("SAME_ARI_REPORT") {
-        use same_edge::ari::prior::sha256_hex;
-        let meta = report::DocumentMeta {
-            command: "cargo test -p same-edge --test ari_eval -- --ignored full_eval_icrp \
-                      (the library path of `same eval ari` with its defaults)"
-                .into(),
-            data: ["AM.nii.gz", "AF.nii.gz", "labels.tsv"]
-                .iter()
-                .map(|n| {
-                    let bytes = std::fs::read(icrp.join(n)).unwrap();
-                    (format!("icrp110/{n}"), sha256_hex(&bytes))
-                })
-                .collect(),
-            committed_prior_sha256: sha256_hex(same_edge::ari::instantiate::PRIOR_V2),
-            import_s,
-            total_s: t.elapsed().as_secs_f64(),
-        };
-        std::fs::write(path, report::document(&out, &meta)).unwrap();
-    }
 }

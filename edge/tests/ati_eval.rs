@@ -114,7 +114,7 @@ fn smoke_eval_on_synthetic_phantoms() {
         virtual_training: 2,
         ..Protocol::default()
     };
-    let out = run(&reals, &protocol, |_| {}).unwrap();
+    let out = run(&reals, &[], &protocol, |_| {}).unwrap();
     assert!(out.skipped.is_empty(), "{:?}", out.skipped);
     assert_eq!(
         out.priors.len(),
@@ -151,47 +151,6 @@ fn smoke_eval_on_synthetic_phantoms() {
         assert!(md.contains(needle), "{needle} in\n{md}");
     }
     // Seeded: the same protocol gives the same records.
-    let again = run(&reals, &protocol, |_| {}).unwrap();
+    let again = run(&reals, &[], &protocol, |_| {}).unwrap();
     assert_eq!(out.records, again.records);
-}
-
-/// The full evaluation on the ICRP phantoms, the library path of `same eval ati` (same
-/// functions, same defaults): `cargo test -p same-edge --test ati_eval -- --ignored
-/// full_eval_icrp --nocapture` prints the report; `SAME_ATI_REPORT=FILE` also writes it.
-#[test]
-#[ignore = "needs data/anatomy; minutes"]
-fn full_eval_icrp() {
-    use same_edge::ari::instantiate::PRIOR_V2_MANIFEST;
-    use same_edge::ari::prior::sha256_hex;
-    use same_edge::ati::eval::cohort::load_icrp;
-    use same_edge::ati::eval::report::{DocumentMeta, document};
-    let start = std::time::Instant::now();
-    let icrp =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/anatomy/icrp110");
-    let reals = load_icrp(&icrp).unwrap();
-    let import_s = start.elapsed().as_secs_f64();
-    let protocol = Protocol::default();
-    let out = run(&reals, &protocol, |s| eprintln!("{s}")).unwrap();
-    let data = ["AM.nii.gz", "AF.nii.gz", "labels.tsv"]
-        .iter()
-        .map(|n| {
-            (
-                format!("icrp110/{n}"),
-                sha256_hex(&std::fs::read(icrp.join(n)).unwrap()),
-            )
-        })
-        .collect();
-    let manifest: serde_json::Value = serde_json::from_str(PRIOR_V2_MANIFEST).unwrap();
-    let meta = DocumentMeta {
-        command: "cargo test -p same-edge --test ati_eval -- --ignored full_eval_icrp (the library path of `same eval ati` with its defaults: --trials 20 --virtual-trials 5 --seed 20240110)".into(),
-        data,
-        committed_prior_sha256: manifest["sha256"].as_str().unwrap().to_owned(),
-        import_s,
-        total_s: start.elapsed().as_secs_f64(),
-    };
-    let md = document(&out, &protocol, &meta);
-    println!("{md}");
-    if let Ok(path) = std::env::var("SAME_ATI_REPORT") {
-        std::fs::write(path, &md).unwrap();
-    }
 }

@@ -7,7 +7,7 @@
 //!   the fitted hip-joint centres are compared with the femoral-head centres.
 //! * HuBMAP Visible Human male: the skin mesh alone; the fitted hip centres against the
 //!   acetabulum centres of the pelvis mesh ([`acetabulum_centre`]), and the spine joints
-//!   checked to lie inside the skin.
+//!   (`spine05`-`spine01`, `neck01`) checked to lie inside the skin.
 //!
 //! `cargo test -p same-edge --test body_real_skins -- --ignored --nocapture`
 
@@ -243,8 +243,10 @@ fn hubmap_hips_against_acetabula_and_spine_inside() {
         );
     }
     let parry = skin.to_parry().unwrap();
+    // The spine joints. Not `root`: MakeHuman's root is a control bone whose head lies 108 mm
+    // posterior of the hip joints at rest, at the sacral skin.
     for name in [
-        "root", "spine05", "spine04", "spine03", "spine02", "spine01", "neck01",
+        "spine05", "spine04", "spine03", "spine02", "spine01", "neck01",
     ] {
         let p = head(&model, &fitted, name);
         let ok = inside(&skin, &parry, &p);

@@ -46,7 +46,12 @@ pub fn run_ari(args: &AriArgs) -> anyhow::Result<ExitCode> {
         ..Protocol::default()
     };
     let phantoms = phantoms::import(&args.data)?;
-    let out = run(&phantoms.subjects, &protocol, |step| eprintln!("{step}"))?;
+    let out = run(
+        &phantoms.subjects,
+        &phantoms.training_only,
+        &protocol,
+        |step| eprintln!("{step}"),
+    )?;
     let command = format!(
         "same eval ari --virtual {} --virtual-training {} --seed {}",
         args.virtual_per_subject, args.virtual_training, args.seed

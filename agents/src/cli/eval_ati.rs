@@ -41,7 +41,12 @@ pub fn run(args: &AtiArgs) -> anyhow::Result<ExitCode> {
         ..Protocol::default()
     };
     let phantoms = phantoms::import(&args.data)?;
-    let run = cohort::run(&phantoms.subjects, &protocol, |step| eprintln!("{step}"))?;
+    let run = cohort::run(
+        &phantoms.subjects,
+        &phantoms.training_only,
+        &protocol,
+        |step| eprintln!("{step}"),
+    )?;
     let command = format!(
         "same eval ati --trials {} --virtual-trials {} --seed {}",
         args.trials, args.virtual_trials, args.seed

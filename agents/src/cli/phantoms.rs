@@ -5,35 +5,72 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::Context as _;
+use same_edge::ari::cohort::Subject;
 use same_edge::ari::instantiate::PRIOR_V2_MANIFEST;
 use same_edge::ari::prior::sha256_hex;
 use same_edge::ati::eval::cohort::{self, RealSubject};
 use same_edge::ati::eval::report::DocumentMeta;
 
-/// The imported ICRP 110 phantoms, with their files' hashes and the import time.
+/// The imported ICRP 110 phantoms (scored) and the HuBMAP male (training only), with their
+/// files' hashes and the import time.
 pub struct Phantoms {
     pub subjects: Vec<RealSubject>,
+    /// Real subjects without a labelled volume: they train every prior but are not scored.
+    pub training_only: Vec<Subject>,
     /// `(file, sha256)` of every input file, relative to the anatomy data folder.
     pub files: Vec<(String, String)>,
     /// Seconds.
     pub import_s: f64,
 }
 
-/// Imports the phantoms of `data/icrp110` (AM, AF and the label table).
+/// Imports the phantoms of `data/icrp110` (AM, AF and the label table) and the HuBMAP male
+/// meshes of `data/hubmap_vh_male`, each with its conditioning skeleton (the body model
+/// fitted to its skin).
 pub fn import(data: &Path) -> anyhow::Result<Phantoms> {
     let icrp = data.join("icrp110");
-    eprintln!("importing {} (ICRP AM, AF)", icrp.display());
+    let hubmap = data.join("hubmap_vh_male");
+    eprintln!(
+        "importing {} (ICRP AM, AF) and {} (training only)",
+        icrp.display(),
+        hubmap.display()
+    );
     let t = Instant::now();
     let subjects = cohort::load_icrp(&icrp)?;
+    let training_only = vec![cohort::load_meshes("hubmap_vh_male", &hubmap)?];
     let import_s = t.elapsed().as_secs_f64();
+    let digest = |p: &Path| -> anyhow::Result<String> {
+        let bytes = std::fs::read(p).with_context(|| format!("{}", p.display()))?;
+        Ok(sha256_hex(&bytes))
+    };
     let mut files = Vec::new();
     for name in ["AM.nii.gz", "AF.nii.gz", "labels.tsv"] {
-        let p = icrp.join(name);
-        let bytes = std::fs::read(&p).with_context(|| format!("{}", p.display()))?;
-        files.push((format!("icrp110/{name}"), sha256_hex(&bytes)));
+        files.push((format!("icrp110/{name}"), digest(&icrp.join(name))?));
     }
+    // The mesh folder as one line: sha256 over its sorted `name sha256` lines.
+    let mut meshes: Vec<PathBuf> = std::fs::read_dir(&hubmap)
+        .with_context(|| format!("{}", hubmap.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "glb"))
+        .collect();
+    meshes.sort();
+    let mut listing = String::new();
+    for m in &meshes {
+        let name = m
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        listing += &format!("{name} {}\n", digest(m)?);
+    }
+    files.push((
+        format!(
+            "hubmap_vh_male/*.glb ({} files, sha256 of their `name sha256` lines)",
+            meshes.len()
+        ),
+        sha256_hex(listing.as_bytes()),
+    ));
     Ok(Phantoms {
         subjects,
+        training_only,
         files,
         import_s,
     })

@@ -257,9 +257,12 @@ fn evaluate_subject(
     Ok(())
 }
 
-/// Runs the protocol on `reals` (each with its phantom); `progress` is told each step.
+/// Runs the protocol on `reals` (each with its phantom, scored); `training_only` are real
+/// subjects without a phantom (the HuBMAP male) that, with their virtual subjects, train
+/// every prior but are not scored. `progress` is told each step.
 pub fn run(
     reals: &[RealSubject],
+    training_only: &[Subject],
     protocol: &Protocol,
     mut progress: impl FnMut(&str),
 ) -> Result<AriEvalRun, EvalError> {
@@ -284,12 +287,33 @@ pub fn run(
             ok
         })
         .collect();
+    let extra: Vec<&Subject> = training_only
+        .iter()
+        .filter(|s| {
+            let ok = s.skeleton.complete().is_ok();
+            if !ok {
+                run.skipped
+                    .push(format!("{}: no complete skeleton, not trained on", s.id));
+            }
+            ok
+        })
+        .collect();
     progress("virtual population");
     let t = Instant::now();
     let populations: Vec<Vec<(Subject, Warp)>> = usable
         .iter()
         .map(|r| generate_warped(&r.subject, protocol.virtual_per_subject, protocol.seed))
         .collect::<Result<_, _>>()?;
+    // Training-only subjects and all their virtual subjects train every prior.
+    let mut always: Vec<Subject> = Vec::new();
+    for s in &extra {
+        always.push((*s).clone());
+        always.extend(
+            generate_warped(s, protocol.virtual_per_subject, protocol.seed)?
+                .into_iter()
+                .map(|(v, _)| v),
+        );
+    }
     run.timings.push(("virtual population".into(), t.elapsed()));
 
     // (a) Leave one real subject out, with its virtual subjects.
@@ -302,6 +326,7 @@ pub fn run(
                 training.extend(populations[j].iter().map(|(s, _)| s.clone()));
             }
         }
+        training.extend(always.iter().cloned());
         progress(&format!(
             "leave-one-out: training without {}",
             held.subject.id
@@ -316,7 +341,9 @@ pub fn run(
             .filter(|k| {
                 usable
                     .iter()
-                    .filter(|r| r.subject.organs.contains_key(k))
+                    .map(|r| &r.subject)
+                    .chain(extra.iter().copied())
+                    .filter(|s| s.organs.contains_key(k))
                     .count()
                     >= 2
             })
@@ -345,6 +372,7 @@ pub fn run(
                 .map(|(s, _)| s.clone()),
         );
     }
+    training.extend(always.iter().cloned());
     progress("virtual split: training");
     if let Some(fold) = train_fold("virtual split".into(), &training, protocol, &mut run)? {
         let organs: Vec<OrganKey> = fold.prior.organs().collect();

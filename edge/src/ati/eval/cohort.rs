@@ -68,6 +68,18 @@ pub fn load_nifti(
     Ok(RealSubject { subject, phantom })
 }
 
+/// A real subject from a folder of organ meshes (the HuBMAP library), with its conditioning
+/// skeleton: a training-only subject of the evaluations (no labelled volume to score on).
+pub fn load_meshes(id: &str, dir: &Path) -> Result<Subject, EvalError> {
+    let mut subject = import::mesh_subject(id, dir)?;
+    let model = BodyModel::committed().map_err(|e| EvalError::Subject {
+        subject: id.to_owned(),
+        message: format!("the body model: {e}"),
+    })?;
+    rig::condition_on_rig(&mut subject, &model)?;
+    Ok(subject)
+}
+
 /// The ICRP AM and AF phantoms of `data/anatomy/icrp110`.
 pub fn load_icrp(dir: &Path) -> Result<Vec<RealSubject>, EvalError> {
     ["AM", "AF"]
@@ -137,9 +149,12 @@ pub struct EvalRun {
 }
 
 /// Runs the protocol: each real subject with a leave-one-out prior, then the held-out
-/// virtual subjects with the virtual-split prior. `reals` need complete skeletons.
+/// virtual subjects with the virtual-split prior. `reals` need complete skeletons;
+/// `training_only` (real subjects without a phantom, such as the HuBMAP male) and all their
+/// virtual subjects train every prior but are not scored.
 pub fn run(
     reals: &[RealSubject],
+    training_only: &[Subject],
     protocol: &Protocol,
     mut progress: impl FnMut(&str),
 ) -> Result<EvalRun, EvalError> {
@@ -157,6 +172,20 @@ pub fn run(
             protocol.virtual_per_subject,
             recipe::POPULATION_SEED,
         )?);
+    }
+    let mut always: Vec<Subject> = Vec::new();
+    for s in training_only {
+        if s.skeleton.complete().is_err() {
+            run.skipped
+                .push(format!("{}: no complete skeleton, not trained on", s.id));
+            continue;
+        }
+        always.push(s.clone());
+        always.extend(
+            generate_warped(s, protocol.virtual_per_subject, recipe::POPULATION_SEED)?
+                .into_iter()
+                .map(|(v, _)| v),
+        );
     }
     run.timings.push(("virtual population".into(), t.elapsed()));
 
@@ -177,6 +206,7 @@ pub fn run(
                 training.extend(populations[j].iter().map(|(s, _)| s.clone()));
             }
         }
+        training.extend(always.iter().cloned());
         let Some(reference) = training.first().map(|s| s.id.clone()) else {
             run.skipped.push(format!(
                 "{}: no other real subject to train on",
@@ -218,6 +248,7 @@ pub fn run(
                 .map(|(s, _)| s.clone()),
         );
     }
+    training.extend(always.iter().cloned());
     if let Some(reference) = training.first().map(|s| s.id.clone()) {
         progress("training the virtual split");
         let prior = train_split("virtual split".into(), &training, &reference)?;
