@@ -246,13 +246,20 @@ pub fn fit<'m>(
         let mut x = layout.initial(&options.initial_macros, &translation);
         let steps = layout.steps();
         let bounds = layout.bounds();
+        let mut stage = Objective::new(
+            model,
+            layout.clone(),
+            options.clone(),
+            terms.clone(),
+            observed.as_ref(),
+        );
         if !terms.is_empty() {
-            let mut stage =
-                Objective::new(model, layout.clone(), options.clone(), terms.clone(), None);
+            let mut keypoint_stage =
+                Objective::new(model, layout, options.clone(), terms.clone(), None);
             for _ in 0..options.keypoint_rounds {
-                stage.update_correspondences(&x)?;
+                keypoint_stage.update_correspondences(&x)?;
                 let report = lm::minimise(
-                    &mut stage,
+                    &mut keypoint_stage,
                     &mut x,
                     &steps,
                     &bounds,
@@ -261,14 +268,8 @@ pub fn fit<'m>(
                 iterations += report.iterations;
                 converged = report.converged;
             }
+            keypoint_stage.pass_posed_mesh(&mut stage);
         }
-        let mut stage = Objective::new(
-            model,
-            layout,
-            options.clone(),
-            terms.clone(),
-            observed.as_ref(),
-        );
         let mut rmse = 0.0;
         if stage.has_skin() {
             for _ in 0..options.surface_rounds {

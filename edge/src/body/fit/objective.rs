@@ -90,9 +90,14 @@ pub(super) struct Objective<'m, 's> {
     vertices: Vec<u32>,
     m2s: Vec<M2s>,
     s2m: Vec<S2m>,
-    /// The shape of the last macros and soft-tissue offset evaluated.
-    cache: Option<(same_schemas::MacroParameters, f64, ShapedBody<'m>)>,
+    /// The shapes of the last two distinct macros and soft-tissue offsets evaluated, most
+    /// recent first (a forward-difference Jacobian alternates between the base point and one
+    /// perturbed macro).
+    cache: Vec<(same_schemas::MacroParameters, f64, ShapedBody<'m>)>,
     skinned: Vec<Point3<f64>>,
+    /// The posed model skin as a query structure: built once, then refitted to each new
+    /// pose (same triangles), which is several times cheaper than a rebuild.
+    posed_mesh: Option<parry3d::shape::TriMesh>,
 }
 
 impl std::fmt::Debug for Objective<'_, '_> {
@@ -134,11 +139,18 @@ impl<'m, 's> Objective<'m, 's> {
             vertices: Vec::new(),
             m2s: Vec::new(),
             s2m: Vec::new(),
-            cache: None,
+            cache: Vec::new(),
             skinned: Vec::new(),
+            posed_mesh: None,
         };
         objective.vertices = objective.keypoint_vertices();
         objective
+    }
+
+    /// Hands this stage's posed-skin query structure to the next stage (same model, same
+    /// triangles), so that it is refitted rather than rebuilt.
+    pub fn pass_posed_mesh(&mut self, next: &mut Objective<'m, '_>) {
+        next.posed_mesh = self.posed_mesh.take();
     }
 
     pub fn layout(&self) -> &Layout {
@@ -169,28 +181,29 @@ impl<'m, 's> Objective<'m, 's> {
         }
     }
 
-    /// The shape of `macros` with the soft-tissue offset `inflation` (metres), computed
-    /// once per distinct value in a row.
+    /// The shape of `macros` with the soft-tissue offset `inflation` (metres), from the
+    /// two-entry cache when it holds them.
     fn shaped(
         &mut self,
         macros: &same_schemas::MacroParameters,
         inflation: f64,
     ) -> Result<&ShapedBody<'m>, FitError> {
-        if self
+        match self
             .cache
-            .as_ref()
-            .is_none_or(|(m, d, _)| m != macros || *d != inflation)
+            .iter()
+            .position(|(m, d, _)| m == macros && *d == inflation)
         {
-            self.cache = Some((
-                *macros,
-                inflation,
-                inflate(self.model.shape(macros)?, inflation)?,
-            ));
+            Some(i) => self.cache[..=i].rotate_right(1),
+            None => {
+                let shaped = inflate(self.model.shape(macros)?, inflation)?;
+                self.cache.truncate(SHAPE_CACHE - 1);
+                self.cache.insert(0, (*macros, inflation, shaped));
+            }
         }
-        match &self.cache {
-            Some((_, _, s)) => Ok(s),
-            None => Err(FitError::Diverged),
-        }
+        self.cache
+            .first()
+            .map(|(_, _, s)| s)
+            .ok_or(FitError::Diverged)
     }
 
     /// Refreshes the closest points and the robust weights at `x`; returns the RMS keypoint
@@ -219,15 +232,18 @@ impl<'m, 's> Objective<'m, 's> {
         let needs_mesh =
             self.skin.is_some() || (camera.is_some() && self.keypoints.iter().any(|k| k.surface));
         let model_mesh = if needs_mesh {
-            Some(
-                parry3d::shape::TriMesh::new(
-                    posed.skin().iter().map(convert::point_to_parry).collect(),
-                    triangles.to_vec(),
-                )
-                .map_err(|e| {
-                    FitError::Body(crate::body::BodyError::Rig(format!("posed skin: {e}")))
-                })?,
-            )
+            let vertices: Vec<_> = posed.skin().iter().map(convert::point_to_parry).collect();
+            match self.posed_mesh.take() {
+                Some(mut mesh) => {
+                    mesh.set_vertices(&vertices);
+                    Some(mesh)
+                }
+                None => Some(
+                    parry3d::shape::TriMesh::new(vertices, triangles.to_vec()).map_err(|e| {
+                        FitError::Body(crate::body::BodyError::Rig(format!("posed skin: {e}")))
+                    })?,
+                ),
+            }
         } else {
             None
         };
@@ -253,7 +269,11 @@ impl<'m, 's> Objective<'m, 's> {
         self.vertices = self.keypoint_vertices();
         self.m2s.clear();
         self.s2m.clear();
-        let (Some(skin), Some(model_mesh)) = (&self.skin, model_mesh) else {
+        let Some(skin) = self.skin else {
+            self.posed_mesh = model_mesh;
+            return Ok((keypoint_rmse, None));
+        };
+        let Some(model_mesh) = model_mesh else {
             return Ok((keypoint_rmse, None));
         };
         // Seen by one camera: model vertices facing it, with their normals.
@@ -311,6 +331,7 @@ impl<'m, 's> Objective<'m, 's> {
             };
             s2m.push((t, bary.map(f64::from), q, normal, huber(d, delta)));
         }
+        self.posed_mesh = Some(model_mesh);
         let skin_rmse = (count > 0).then(|| (sq / count as f64).sqrt());
         let w_m2s = self.options.surface_weight / m2s.len().max(1) as f64;
         let w_s2m = self.options.surface_weight / s2m.len().max(1) as f64;
@@ -336,6 +357,9 @@ impl<'m, 's> Objective<'m, 's> {
         Ok((keypoint_rmse, skin_rmse))
     }
 }
+
+/// Distinct shapes kept by [`Objective::shaped`].
+const SHAPE_CACHE: usize = 2;
 
 /// The soft-tissue offset that costs as much prior as a macro parameter 1 from ½, metres.
 const INFLATION_SCALE_M: f64 = 0.02;
