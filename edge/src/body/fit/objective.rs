@@ -90,9 +90,9 @@ pub(super) struct Objective<'m, 's> {
     vertices: Vec<u32>,
     m2s: Vec<M2s>,
     s2m: Vec<S2m>,
-    /// The shapes of the last two distinct macros and soft-tissue offsets evaluated, most
-    /// recent first (a forward-difference Jacobian alternates between the base point and one
-    /// perturbed macro).
+    /// The shapes of the last [`SHAPE_CACHE`] distinct macros and soft-tissue offsets
+    /// evaluated, most recent first: a forward-difference Jacobian perturbs each free macro
+    /// in turn and then returns to the base point, which must still be there.
     cache: Vec<(same_schemas::MacroParameters, f64, ShapedBody<'m>)>,
     skinned: Vec<Point3<f64>>,
     /// The posed model skin as a query structure: built once, then refitted to each new
@@ -182,7 +182,7 @@ impl<'m, 's> Objective<'m, 's> {
     }
 
     /// The shape of `macros` with the soft-tissue offset `inflation` (metres), from the
-    /// two-entry cache when it holds them.
+    /// cache when it holds them.
     fn shaped(
         &mut self,
         macros: &same_schemas::MacroParameters,
@@ -358,8 +358,9 @@ impl<'m, 's> Objective<'m, 's> {
     }
 }
 
-/// Distinct shapes kept by [`Objective::shaped`].
-const SHAPE_CACHE: usize = 2;
+/// Distinct shapes kept by [`Objective::shaped`]: the base point, one per free macro
+/// (four by default, the soft-tissue offset a fifth) and the trial step.
+const SHAPE_CACHE: usize = 7;
 
 /// The soft-tissue offset that costs as much prior as a macro parameter 1 from ½, metres.
 const INFLATION_SCALE_M: f64 = 0.02;
