@@ -7,7 +7,7 @@
 //!   the fitted hip-joint centres are compared with the femoral-head centres.
 //! * HuBMAP Visible Human male: the skin mesh alone; the fitted hip centres against the
 //!   acetabulum centres of the pelvis mesh ([`acetabulum_centre`]), and the spine joints
-//!   checked to lie inside the skin.
+//!   (`spine05`-`spine01`, `neck01`) checked to lie inside the skin.
 //!
 //! `cargo test -p same-edge --test body_real_skins -- --ignored --nocapture`
 
@@ -95,8 +95,15 @@ fn icrp_hips_against_femoral_heads() {
             ("skin only", &alone, alone_s),
             ("skin + skeletal keypoints", &with, with_s),
         ] {
-            let l = (head(&model, fitted, "upperleg01.L") - truth_l).norm();
-            let r = (head(&model, fitted, "upperleg01.R") - truth_r).norm();
+            let dl = head(&model, fitted, "upperleg01.L") - truth_l;
+            let dr = head(&model, fitted, "upperleg01.R") - truth_r;
+            let (l, r) = (dl.norm(), dr.norm());
+            // Body axes: +x the subject's left, +y superior, +z anterior.
+            println!(
+                "ICRP {id} {label}: hip offset (x, y, z) L {:.0?} R {:.0?} mm",
+                (dl * 1e3).as_slice(),
+                (dr * 1e3).as_slice()
+            );
             println!(
                 "ICRP {id} {label}: hip error L {:.1} mm, R {:.1} mm; skin rmse {:.1} mm; keypoint rmse {:.1} mm; femoral heads L {:.0?} R {:.0?} mm; macros {:?}; inflation {:.1} mm; {} keypoints; import {import_s:.1} s, fit {secs:.1} s",
                 l * 1e3,
@@ -236,8 +243,10 @@ fn hubmap_hips_against_acetabula_and_spine_inside() {
         );
     }
     let parry = skin.to_parry().unwrap();
+    // The spine joints. Not `root`: MakeHuman's root is a control bone whose head lies 108 mm
+    // posterior of the hip joints at rest, at the sacral skin.
     for name in [
-        "root", "spine05", "spine04", "spine03", "spine02", "spine01", "neck01",
+        "spine05", "spine04", "spine03", "spine02", "spine01", "neck01",
     ] {
         let p = head(&model, &fitted, name);
         let ok = inside(&skin, &parry, &p);

@@ -16,16 +16,18 @@ use same_schemas::OrganKey;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
-use super::cohort::{CohortManifest, SubjectSource};
+use super::cohort::{CohortManifest, SubjectSource, rig};
 use super::error::AriError;
 use super::import::ImportConfig;
 use super::prior::{self, PriorAsset, Registrations, TrainConfig, sha256_hex};
 use super::recipe;
 use super::regress::Method;
+use crate::body::BodyModel;
 
-/// Bumped whenever registration (import, population, decomposition, dense correspondence)
-/// changes, so that older cache entries are not reused. The template library is keyed by its
-/// sha256.
+/// Bumped whenever registration (import, conditioning skeleton, population, decomposition,
+/// dense correspondence) changes, so that older cache entries are not reused. The template
+/// library and the body model are keyed by their sha256. Version 2: skeletons from the body
+/// model fitted to each skin ([`rig`](super::cohort::rig)), and dense correspondence.
 pub const REGISTRATION_VERSION: u32 = 2;
 
 /// How to train from a cohort.
@@ -56,6 +58,8 @@ pub enum Step {
         structures: usize,
     },
     Importing(String),
+    /// Fitting the body model to a subject's skin (its conditioning skeleton).
+    FittingBody(String),
     Population,
     Registering(String),
     CacheHit(PathBuf),
@@ -103,12 +107,16 @@ fn file_digest(path: &Path) -> Result<String, AriError> {
 }
 
 /// The cache key of a training's registration: sha256 over [`REGISTRATION_VERSION`], the
-/// committed template library's sha256, the manifest text, every input file's sha256 (a mesh
-/// folder's files by name), the import parameters, the virtual population and the reference.
+/// body model's and the committed template library's sha256, the manifest text, every input
+/// file's sha256 (a mesh folder's files by name), the import parameters, the virtual
+/// population and the reference.
 pub fn cache_key(options: &TrainOptions, manifest: &CohortManifest) -> Result<String, AriError> {
     let mut h = Sha256::new();
     let text = std::fs::read(&options.manifest).map_err(|e| AriError::io(&options.manifest, e))?;
-    h.update(format!("v{REGISTRATION_VERSION}\n"));
+    h.update(format!(
+        "v{REGISTRATION_VERSION}\nbody model {}\n",
+        BodyModel::committed_sha256()
+    ));
     h.update(sha256_hex(super::template::library::TEMPLATES_V1));
     h.update(&text);
     for (id, source) in &manifest.subjects {
@@ -174,6 +182,14 @@ fn register(
         );
     }
     timings.push(("import".into(), t.elapsed()));
+    let t = Instant::now();
+    let model = BodyModel::committed()
+        .map_err(|e| err(&options.manifest, format!("the body model: {e}")))?;
+    for subject in &mut real {
+        progress(Step::FittingBody(subject.id.clone()));
+        rig::condition_on_rig(subject, &model)?;
+    }
+    timings.push(("body fits (conditioning skeletons)".into(), t.elapsed()));
     progress(Step::Population);
     let t = Instant::now();
     let subjects =

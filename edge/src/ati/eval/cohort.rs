@@ -8,26 +8,22 @@ use same_schemas::OrganKey;
 
 use crate::ari::Prior;
 use crate::ari::bones::BONE_GROUPS;
-use crate::ari::cohort::Subject;
 pub use crate::ari::cohort::virtual_population::Warp;
 use crate::ari::cohort::virtual_population::generate_warped;
+use crate::ari::cohort::{Subject, rig};
 use crate::ari::import::labels::{LabelTable, TableKind};
 use crate::ari::import::{self, ImportConfig, nifti};
 use crate::ari::prior::{self, TrainConfig, sha256_hex};
+use crate::ari::recipe;
 use crate::ari::regress::Method;
+use crate::body::BodyModel;
 
 use super::phantom::Phantom;
 use super::{EVAL_ORGANS, EvalError, EvalSubject, Protocol, TrialRecord, evaluate_subject};
 
-/// Default virtual subjects per real subject (as for the committed prior).
-pub const VIRTUAL_PER_SUBJECT: usize = 24;
 /// By default virtual subjects `v0..v15` of each real one train the virtual-split prior;
 /// the rest are held out.
 pub const VIRTUAL_TRAINING: usize = 16;
-/// The seed of the virtual population (as for the committed prior).
-pub const POPULATION_SEED: u64 = 20_240_110;
-/// The ridge penalty of the committed prior.
-pub const RIDGE_LAMBDA: f64 = 1e-3;
 /// Reference BMI of the real phantoms, kg/m² (ICRP reference male 73 kg, 1.76 m; female
 /// 60 kg, 1.63 m; ICRP Publication 89 via Publication 110).
 pub fn reference_bmi(subject: &str) -> Option<f64> {
@@ -56,7 +52,12 @@ pub fn load_nifti(
     let config = ImportConfig::default();
     let table = LabelTable::read(labels, kind)?;
     let raw = nifti::read_labels(volume)?;
-    let subject = import::volume_subject(id, &raw, &table, &config)?;
+    let mut subject = import::volume_subject(id, &raw, &table, &config)?;
+    let model = BodyModel::committed().map_err(|e| EvalError::Subject {
+        subject: id.to_owned(),
+        message: format!("the body model: {e}"),
+    })?;
+    rig::condition_on_rig(&mut subject, &model)?;
     let phantom =
         Phantom::new(raw.resample_isotropic(config.voxel_m), &table).ok_or_else(|| {
             EvalError::Subject {
@@ -65,6 +66,18 @@ pub fn load_nifti(
             }
         })?;
     Ok(RealSubject { subject, phantom })
+}
+
+/// A real subject from a folder of organ meshes (the HuBMAP library), with its conditioning
+/// skeleton: a training-only subject of the evaluations (no labelled volume to score on).
+pub fn load_meshes(id: &str, dir: &Path) -> Result<Subject, EvalError> {
+    let mut subject = import::mesh_subject(id, dir)?;
+    let model = BodyModel::committed().map_err(|e| EvalError::Subject {
+        subject: id.to_owned(),
+        message: format!("the body model: {e}"),
+    })?;
+    rig::condition_on_rig(&mut subject, &model)?;
+    Ok(subject)
 }
 
 /// The ICRP AM and AF phantoms of `data/anatomy/icrp110`.
@@ -105,9 +118,9 @@ fn train_split(
         reference: reference.to_owned(),
         organs: organs.clone(),
         method: Method::Ridge {
-            lambda: RIDGE_LAMBDA,
+            lambda: recipe::RIDGE_LAMBDA,
         },
-        seed: Some(POPULATION_SEED),
+        seed: Some(recipe::POPULATION_SEED),
         sources: vec![format!("ATI evaluation split: {label}")],
         bones: BONE_GROUPS.to_vec(),
         baseline_organs: organs,
@@ -136,9 +149,12 @@ pub struct EvalRun {
 }
 
 /// Runs the protocol: each real subject with a leave-one-out prior, then the held-out
-/// virtual subjects with the virtual-split prior. `reals` need complete skeletons.
+/// virtual subjects with the virtual-split prior. `reals` need complete skeletons;
+/// `training_only` (real subjects without a phantom, such as the HuBMAP male) and all their
+/// virtual subjects train every prior but are not scored.
 pub fn run(
     reals: &[RealSubject],
+    training_only: &[Subject],
     protocol: &Protocol,
     mut progress: impl FnMut(&str),
 ) -> Result<EvalRun, EvalError> {
@@ -154,8 +170,22 @@ pub fn run(
         populations.push(generate_warped(
             &r.subject,
             protocol.virtual_per_subject,
-            POPULATION_SEED,
+            recipe::POPULATION_SEED,
         )?);
+    }
+    let mut always: Vec<Subject> = Vec::new();
+    for s in training_only {
+        if s.skeleton.complete().is_err() {
+            run.skipped
+                .push(format!("{}: no complete skeleton, not trained on", s.id));
+            continue;
+        }
+        always.push(s.clone());
+        always.extend(
+            generate_warped(s, protocol.virtual_per_subject, recipe::POPULATION_SEED)?
+                .into_iter()
+                .map(|(v, _)| v),
+        );
     }
     run.timings.push(("virtual population".into(), t.elapsed()));
 
@@ -176,6 +206,7 @@ pub fn run(
                 training.extend(populations[j].iter().map(|(s, _)| s.clone()));
             }
         }
+        training.extend(always.iter().cloned());
         let Some(reference) = training.first().map(|s| s.id.clone()) else {
             run.skipped.push(format!(
                 "{}: no other real subject to train on",
@@ -217,6 +248,7 @@ pub fn run(
                 .map(|(s, _)| s.clone()),
         );
     }
+    training.extend(always.iter().cloned());
     if let Some(reference) = training.first().map(|s| s.id.clone()) {
         progress("training the virtual split");
         let prior = train_split("virtual split".into(), &training, &reference)?;
