@@ -235,7 +235,7 @@ pub fn document(run: &AriEvalRun, meta: &DocumentMeta) -> String {
     let pr = &run.protocol;
     let _ = writeln!(
         md,
-        "* Protocol (fixed before any result; `edge/src/ari/eval/mod.rs`): virtual population {} per real subject, seed {}; `v0..v{}` of each train the virtual-split prior, the other {} of each are held out (synthetic); ridge λ = {} for the prior and the regression baselines; true joints, no body-fit noise; inclusion tolerance {:.0} mm.",
+        "* Protocol (fixed before any result; `edge/src/ari/eval/mod.rs`): virtual population {} per real subject, seed {}; `v0..v{}` of each train the virtual-split prior, the other {} of each are held out (synthetic); ridge λ = {} for the prior and the regression baselines; skeletons from the body fit to each skin, no further noise; inclusion tolerance {:.0} mm.",
         pr.virtual_per_subject,
         pr.seed,
         pr.virtual_training.saturating_sub(1),
@@ -280,12 +280,17 @@ its surface (nearest surface vertex).
 ## Reading the tables
 
 * Layout follows the paper's ARI table and its organ-wise supplementary table, but the
-  subjects are the two ICRP phantoms (and virtual subjects warped from them), not 35
-  Quadra-HC cases: the real rows have N = 2 per organ, and each leave-one-out prior is
-  trained on **one** real subject and its virtual subjects, so its regressors can only
-  learn the virtual population's body-scale relations. Real figures are anecdotal.
+  scored subjects are the two ICRP phantoms (and virtual subjects warped from them), not 35
+  Quadra-HC cases: the real rows have N = 2 per organ. Each leave-one-out prior is trained
+  on the other phantom, the HuBMAP Visible Human male (training only: it has meshes but no
+  labelled volume) and their virtual subjects: two real subjects per fold, so the
+  regressors mostly learn the virtual population's body-scale relations. Real figures are
+  anecdotal.
+* Every subject's skeleton is the rig of the body model fitted to its skin
+  (`edge/src/ari/cohort/rig.rs`), as at run time; the ACS and the features come from it.
 * The lungs are the two organ keys `lung_left` and `lung_right` (the paper's one \"lung\").
-  The ICRP phantoms label no separate aorta or inferior vena cava, so those rows are absent.
+  The aorta and inferior vena cava have templates (TotalSegmentator example), but no subject
+  with a whole-body skin labels them, so those rows are absent.
 * Virtual rows are **synthetic**: the held-out virtual subjects share their real subject
   with the training set, so they measure how well each method recovers the generator's
   body-scale relation, bounded below by the oracle row.
