@@ -3,6 +3,10 @@
 //! stage (landmark lifting, masking, hole filling, smoothing, meshing, normals) at 640 x 480
 //! on a **synthetic** frame of the body model.
 //!
+//! The models run twice: on the default direct convolution kernels and on candle's generic
+//! `conv2d` (`ConvPath::Candle`), the baseline, measured in the same run; their outputs
+//! agree to the last bits (`camera_blazepose` tests the bound).
+//!
 //! `cargo bench -p same-edge --bench camera` (needs the fetched BlazePose models).
 
 use std::hint::black_box;
@@ -10,7 +14,8 @@ use std::path::PathBuf;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use same_edge::body::BodyModel;
-use same_edge::camera::{Observer, frame, image};
+use same_edge::camera::tflite::ConvPath;
+use same_edge::camera::{BlazePose, Observer, frame, image};
 use same_edge::synth::{PinholeCamera, SceneOptions, Sex, SubjectSpec, render, shape_subject};
 use same_schemas::{Envelope, examples};
 
@@ -26,6 +31,9 @@ fn models() -> PathBuf {
 fn bench(c: &mut Criterion) {
     let observer = Observer::load(&models()).expect("BlazePose (fetch the models)");
     let bp = observer.blazepose();
+    let baseline = BlazePose::load(&models())
+        .expect("BlazePose")
+        .with_conv_path(ConvPath::Candle);
     let photo = image::read_png(
         &PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/camera/astronaut.png"),
     )
@@ -35,15 +43,18 @@ fn bench(c: &mut Criterion) {
 
     let mut group = c.benchmark_group("blazepose");
     group.sample_size(10);
-    group.bench_function("detector model (224 x 224)", |b| {
-        b.iter(|| black_box(bp.run_detector(black_box(&det_in)).expect("detector")))
-    });
-    group.bench_function("landmark model (256 x 256)", |b| {
-        b.iter(|| black_box(bp.run_landmarker(black_box(&lm_in)).expect("landmarks")))
-    });
-    group.bench_function("per frame (detector + landmarks, 320 x 320 photo)", |b| {
-        b.iter(|| black_box(bp.estimate(black_box(&photo)).expect("pose")))
-    });
+    for (path, bp) in [("direct", bp), ("candle conv2d", &baseline)] {
+        group.bench_function(format!("detector model (224 x 224), {path}"), |b| {
+            b.iter(|| black_box(bp.run_detector(black_box(&det_in)).expect("detector")))
+        });
+        group.bench_function(format!("landmark model (256 x 256), {path}"), |b| {
+            b.iter(|| black_box(bp.run_landmarker(black_box(&lm_in)).expect("landmarks")))
+        });
+        group.bench_function(
+            format!("per frame (detector + landmarks, 320 x 320 photo), {path}"),
+            |b| b.iter(|| black_box(bp.estimate(black_box(&photo)).expect("pose"))),
+        );
+    }
     group.finish();
 
     // A 640 x 480 synthetic frame (70 degree vertical field of view).

@@ -12,6 +12,7 @@ mod camera_support;
 
 use camera_support::{blazepose, data_dir, image};
 use same_edge::camera::blazepose::roi::roi_from_detection;
+use same_edge::camera::tflite::ConvPath;
 use serde_json::Value;
 
 fn reference() -> Value {
@@ -96,6 +97,74 @@ fn bare_models_match_the_tflite_runtime() {
             "{name} landmark model"
         );
         assert!(d_seg < 1e-3 && d_heat < 1e-3, "{name} landmark maps");
+    }
+}
+
+/// The direct convolution kernels are deterministic (a second run gives the same bits) and
+/// agree with candle's generic `conv2d` (the bench baseline): candle's gemm fuses
+/// multiply-adds in the depthwise layers, so the two differ in the last bits only.
+#[test]
+fn conv_paths_agree_and_are_deterministic() {
+    let Some(direct) = blazepose() else { return };
+    assert_eq!(direct.detector().conv_path(), ConvPath::Direct);
+    let candle = blazepose().unwrap().with_conv_path(ConvPath::Candle);
+    let img = image("astronaut.png");
+    let det_in = img.nearest_tensor(224, 2.0 / 255.0, -1.0);
+    let lm_in = img.nearest_tensor(256, 1.0 / 255.0, 0.0);
+    let detector = |bp: &same_edge::camera::BlazePose| {
+        let (r, l) = bp.run_detector(&det_in).unwrap();
+        vec![r, l]
+    };
+    let landmarker = |bp: &same_edge::camera::BlazePose| {
+        let o = bp.run_landmarker(&lm_in).unwrap();
+        vec![
+            o.landmarks,
+            vec![o.pose_score],
+            o.world,
+            o.segmentation,
+            o.heatmap,
+        ]
+    };
+    let bits = |outs: &[Vec<f32>]| -> Vec<Vec<u32>> {
+        outs.iter()
+            .map(|v| v.iter().map(|x| x.to_bits()).collect())
+            .collect()
+    };
+    for (model, run) in [
+        (
+            "detector",
+            &detector as &dyn Fn(&same_edge::camera::BlazePose) -> Vec<Vec<f32>>,
+        ),
+        ("landmark model", &landmarker),
+    ] {
+        let ours = run(&direct);
+        assert!(
+            bits(&ours) == bits(&run(&direct)),
+            "{model}: second run differs"
+        );
+        let base = run(&candle);
+        let sigmoid = |v: f32| 1.0 / (1.0 + (-v).exp());
+        for (k, (a, b)) in ours.iter().zip(&base).enumerate() {
+            let rel = a
+                .iter()
+                .zip(b)
+                .fold(0f32, |m, (x, y)| m.max((x - y).abs() / (1.0 + y.abs())));
+            // Segmentation and heatmap logits (landmark outputs 3 and 4) count as
+            // probabilities: a logit of -170 may move by 2 without changing anything, and the
+            // segmentation decoder amplifies last-bit differences at a few pixels (1.2e-3).
+            let prob = a
+                .iter()
+                .zip(b)
+                .fold(0f32, |m, (x, y)| m.max((sigmoid(*x) - sigmoid(*y)).abs()));
+            println!(
+                "{model} output {k}: direct vs candle |d| / (1 + |v|) {rel:.2e}, as probabilities {prob:.2e}"
+            );
+            let logits = model == "landmark model" && k >= 3;
+            assert!(
+                if logits { prob < 5e-3 } else { rel < 2e-4 },
+                "{model} output {k}: {rel:e}, {prob:e}"
+            );
+        }
     }
 }
 
@@ -201,6 +270,9 @@ fn pipeline_matches_mediapipe_within_1e2() {
             d_stage = d_stage.max(d);
         }
         println!("{name} landmark stage on the reference ROI: x, y max |d| {d_stage:.2e}");
+        failures.extend(
+            (d_stage >= 1e-2).then(|| format!("{name}: landmark stage on the reference ROI")),
+        );
         let (mut d_xy, mut d_z, mut d_vis, mut d_pres) = (0f64, 0f64, 0f64, 0f64);
         let mut per_landmark = Vec::new();
         for (k, l) in pose.landmarks.iter().enumerate() {
@@ -225,10 +297,9 @@ fn pipeline_matches_mediapipe_within_1e2() {
         println!(
             "{name} landmarks (33): x, y |d| median {median:.2e}, max {d_xy:.2e} (normalized), {within}/33 within 1e-2; z {d_z:.2e}, visibility {d_vis:.2e}, presence {d_pres:.2e}; world {d_world:.2e} m; mask > 0.5 fraction |d| {d_fraction:.2e}"
         );
-        // Landmarks the model extrapolates (limbs out of the frame) are the most sensitive to
-        // the crop's last-bit differences: all within 1.5e-2, at least 30 of 33 within 1e-2.
+        // The bound, on every landmark (limbs outside the photo included).
         failures.extend(
-            (d_xy >= 1.5e-2 || within < 30 || median >= 1e-3)
+            (within < 33 || median >= 1e-3)
                 .then(|| format!("{name}: landmarks x, y {d_xy:.2e}, {within}/33 within 1e-2")),
         );
         failures.extend(

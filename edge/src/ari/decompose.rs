@@ -202,6 +202,17 @@ pub fn decompose(
     instance: &[Point3<f64>],
 ) -> Result<Decomposition, AriError> {
     let (rigid, rmse) = icp(template, instance)?;
+    aligned_decomposition(stats, &rigid, rmse, instance, "instance")
+}
+
+/// `Δc`, `R` and `ℓ` of `instance` (subject's ACS) once `rigid` aligns the template to it.
+fn aligned_decomposition(
+    stats: &TemplateStats,
+    rigid: &Rigid,
+    rmse: f64,
+    instance: &[Point3<f64>],
+    what: &str,
+) -> Result<Decomposition, AriError> {
     let aligned: Vec<Point3<f64>> = instance
         .iter()
         .map(|v| rigid.rotation.inverse() * (v - rigid.translation))
@@ -210,7 +221,7 @@ pub fn decompose(
     if s.iter().any(|x| !(x.is_finite() && *x > 0.0)) {
         return Err(AriError::Training {
             organ: String::new(),
-            message: format!("degenerate instance: axis scales {s:?}"),
+            message: format!("degenerate {what}: axis scales {s:?}"),
         });
     }
     Ok(Decomposition {
@@ -237,23 +248,7 @@ pub fn decompose_registered(
         .sum::<f64>()
         / template.len() as f64)
         .sqrt();
-    let aligned: Vec<Point3<f64>> = registered
-        .iter()
-        .map(|v| rigid.rotation.inverse() * (v - rigid.translation))
-        .collect();
-    let s = axis_std(&aligned).component_div(&stats.std.add_scalar(SCALE_EPSILON_M));
-    if s.iter().any(|x| !(x.is_finite() && *x > 0.0)) {
-        return Err(AriError::Training {
-            organ: String::new(),
-            message: format!("degenerate registered instance: axis scales {s:?}"),
-        });
-    }
-    Ok(Decomposition {
-        delta_c: centroid(registered) - stats.centroid,
-        rotation: rigid.rotation,
-        log_scale: s.map(f64::ln),
-        rmse,
-    })
+    aligned_decomposition(stats, &rigid, rmse, registered, "registered instance")
 }
 
 #[cfg(test)]

@@ -180,16 +180,7 @@ impl Mask {
             stack.push(seed);
             while let Some(v) = stack.pop() {
                 size += 1;
-                let (i, j, k) = (v % nx, (v / nx) % ny, v / (nx * ny));
-                let neighbours = [
-                    (i > 0).then(|| v - 1),
-                    (i + 1 < nx).then(|| v + 1),
-                    (j > 0).then(|| v - nx),
-                    (j + 1 < ny).then(|| v + nx),
-                    (k > 0).then(|| v - nx * ny),
-                    (k + 1 < nz).then(|| v + nx * ny),
-                ];
-                for w in neighbours.into_iter().flatten() {
+                for w in face_neighbours(v, [nx, ny, nz]).into_iter().flatten() {
                     if self.values[w] > 0.5 && component[w] == u32::MAX {
                         component[w] = id;
                         stack.push(w);
@@ -248,6 +239,21 @@ impl Mask {
             std::mem::swap(&mut self.values, &mut scratch);
         }
     }
+}
+
+/// The up to six face neighbours of voxel `v` (index `i + nx (j + ny k)`) in a grid of
+/// `dims` voxels: `None` past a border.
+pub(crate) fn face_neighbours(v: usize, dims: [usize; 3]) -> [Option<usize>; 6] {
+    let [nx, ny, nz] = dims;
+    let (i, j, k) = (v % nx, (v / nx) % ny, v / (nx * ny));
+    [
+        (i > 0).then(|| v - 1),
+        (i + 1 < nx).then(|| v + 1),
+        (j > 0).then(|| v - nx),
+        (j + 1 < ny).then(|| v + nx),
+        (k > 0).then(|| v - nx * ny),
+        (k + 1 < nz).then(|| v + nx * ny),
+    ]
 }
 
 #[cfg(test)]

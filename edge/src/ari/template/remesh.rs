@@ -17,7 +17,7 @@ use nalgebra::{Point3, Vector3};
 use super::Template;
 use super::decimate::decimate;
 use crate::ari::import::marching_cubes;
-use crate::ari::import::volume::Mask;
+use crate::ari::import::volume::{Mask, face_neighbours};
 
 /// Dilation (and erosion) radius of the closing, voxels.
 pub const CLOSING_VOXELS: usize = 3;
@@ -25,27 +25,15 @@ pub const CLOSING_VOXELS: usize = 3;
 pub const SMOOTHING_VOXELS: f64 = 1.0;
 
 fn morph(solid: &mut [bool], dims: [usize; 3], dilate: bool) {
-    let [nx, ny, nz] = dims;
     let src = solid.to_vec();
-    for k in 0..nz {
-        for j in 0..ny {
-            for i in 0..nx {
-                let v = i + nx * (j + ny * k);
-                if src[v] == dilate {
-                    continue;
-                }
-                let n = [
-                    (i > 0).then(|| v - 1),
-                    (i + 1 < nx).then(|| v + 1),
-                    (j > 0).then(|| v - nx),
-                    (j + 1 < ny).then(|| v + nx),
-                    (k > 0).then(|| v - nx * ny),
-                    (k + 1 < nz).then(|| v + nx * ny),
-                ];
-                if n.into_iter().flatten().any(|w| src[w] == dilate) {
-                    solid[v] = dilate;
-                }
-            }
+    for v in 0..src.len() {
+        if src[v] != dilate
+            && face_neighbours(v, dims)
+                .into_iter()
+                .flatten()
+                .any(|w| src[w] == dilate)
+        {
+            solid[v] = dilate;
         }
     }
 }
@@ -100,15 +88,7 @@ pub fn remesh(
     let mut stack = vec![0usize];
     outside[0] = true;
     while let Some(v) = stack.pop() {
-        let (i, j, k) = (v % nx, (v / nx) % ny, v / (nx * ny));
-        let n = [
-            (i > 0).then(|| v - 1),
-            (i + 1 < nx).then(|| v + 1),
-            (j > 0).then(|| v - nx),
-            (j + 1 < ny).then(|| v + nx),
-            (k > 0).then(|| v - nx * ny),
-            (k + 1 < nz).then(|| v + nx * ny),
-        ];
+        let n = face_neighbours(v, [nx, ny, nz]);
         for w in n.into_iter().flatten() {
             if !outside[w] && !shell[w] {
                 outside[w] = true;

@@ -1,9 +1,9 @@
 //! The landmark model's post-processing, as MediaPipe's
 //! `tensors_to_pose_landmarks_and_segmentation` and `pose_landmark_by_roi` graphs: decoding
 //! (`TensorsToLandmarks`, sigmoid visibility and presence), the heatmap refinement
-//! (`RefineLandmarksFromHeatmap`, 7 x 7 kernel), the projection from the crop to the image
-//! (`LandmarkProjection`), the world landmarks' rotation (`WorldLandmarkProjection`) and the
-//! segmentation mask's warp back to the image.
+//! (`RefineLandmarksFromHeatmap`, 9 x 9 kernel, see [`HEATMAP_KERNEL`]), the projection from
+//! the crop to the image (`LandmarkProjection`), the world landmarks' rotation
+//! (`WorldLandmarkProjection`) and the segmentation mask's warp back to the image.
 
 use super::roi::Roi;
 use crate::camera::image::PixelRect;
@@ -14,9 +14,18 @@ pub const INPUT_SIZE: usize = 256;
 pub const MODEL_LANDMARKS: usize = 39;
 /// Body landmarks kept (the BlazePose topology, `KeypointName::blazepose`).
 pub const BODY_LANDMARKS: usize = 33;
-/// Heatmap refinement kernel, cells.
-const HEATMAP_KERNEL: usize = 7;
-/// Minimum heatmap confidence to refine a landmark.
+/// Heatmap refinement kernel, cells: 9, what the official Python runtime
+/// (`mediapipe==0.10.21`, `mp.solutions.pose`) runs, although its graph
+/// (`tensors_to_pose_landmarks_and_segmentation.pbtxt`) asks for 7. The Python solution hands
+/// the graph config to the C++ runtime as a Python proto, and `solutions/pose.py` does not
+/// import `refine_landmarks_from_heatmap_calculator_pb2`, so the unregistered option
+/// extension is dropped and the calculator falls back to its proto defaults (`kernel_size`
+/// 9, `min_confidence_to_refine` 0.5). With 7 the landmarks of limbs outside the photo
+/// differ from the official runtime by up to 1.2e-2 (normalized); with 9, MediaPipe's own
+/// output tensors reproduce it to < 3.1e-6 and SAMe's landmarks are within 5.3e-4.
+/// `docs/camera.md` gives the evidence.
+pub const HEATMAP_KERNEL: usize = 9;
+/// Minimum heatmap confidence to refine a landmark (the option's default, 0.5).
 const MIN_REFINE_CONFIDENCE: f32 = 0.5;
 
 /// A landmark in normalized image coordinates: `x` = u / width, `y` = v / height, `z` depth

@@ -21,7 +21,7 @@ use roi::Roi;
 
 use super::CameraError;
 use super::image::{Border, PixelRect, RgbImage, crop};
-use super::tflite::{self, Interpreter, Output};
+use super::tflite::{self, ConvPath, Interpreter, Output};
 
 /// The detector's file in the BlazePose model directory.
 pub const DETECTOR_FILE: &str = "pose_detection.tflite";
@@ -133,6 +133,16 @@ impl BlazePose {
             Err(CameraError::ModelOutput(
                 "the models' outputs are not BlazePose's".into(),
             ))
+        }
+    }
+
+    /// The same models with their convolutions on `path` (the default is the faster
+    /// [`ConvPath::Direct`]; [`ConvPath::Candle`] is the benches' baseline).
+    pub fn with_conv_path(self, path: ConvPath) -> Self {
+        BlazePose {
+            detector: self.detector.with_conv_path(path),
+            landmarker: self.landmarker.with_conv_path(path),
+            anchors: self.anchors,
         }
     }
 

@@ -5,6 +5,13 @@
 //! depends on the element order (RESHAPE, the outputs). Constants are folded at load time:
 //! DENSIFY and DEQUANTIZE (float16 weights) run once, convolution filters are laid out for
 //! candle once.
+//!
+//! The convolutions run on one of two [`ConvPath`]s. The default, [`ConvPath::Direct`], is
+//! SAMe's own: a 1 x 1, stride-1 CONV_2D (82 to 90 % of the BlazePose models' multiply-adds)
+//! is one matrix product on the NCHW planes, DEPTHWISE_CONV_2D a vectorizable loop over the
+//! planes ([`depthwise`]), and bias and activation are applied in the same pass over the
+//! output. [`ConvPath::Candle`], the baseline, runs every convolution on candle's generic
+//! `conv2d` (depthwise as a grouped convolution) with bias and activation as tensor ops.
 
 use std::collections::HashMap;
 
@@ -13,6 +20,21 @@ use candle_core::{DType, Device, Tensor};
 use super::TfliteError;
 use super::densify::densify;
 use super::graph::{Activation, ElementType, Graph, Op, Padding, Window};
+
+/// Which kernels run the convolutions (see the module documentation). Both are
+/// deterministic. The 1 x 1 products and the bias and activation are bit-identical on both;
+/// the depthwise sums differ in the last bits (candle's gemm fuses multiply-adds).
+/// [`ConvPath::Direct`] is faster.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ConvPath {
+    /// 1 x 1 stride-1 CONV_2D as one matrix product, DEPTHWISE_CONV_2D on a direct loop,
+    /// bias and activation fused into one pass; other CONV_2D kernels on candle's `conv2d`.
+    #[default]
+    Direct,
+    /// Every convolution on candle's generic `conv2d` (depthwise: `groups` = channels), bias
+    /// and activation as separate tensor operations: the baseline of the benches.
+    Candle,
+}
 
 /// One model output: its name, NHWC shape and values.
 #[derive(Debug, Clone, PartialEq)]
@@ -73,10 +95,17 @@ pub struct Interpreter {
     consts: HashMap<usize, Tensor>,
     /// Integer constants (pad amounts, sizes).
     ints: HashMap<usize, Vec<i64>>,
-    /// CONV_2D filters laid out OIHW for candle.
+    /// CONV_2D filters laid out OIHW for candle, and depthwise filters as candle's grouped
+    /// `C x 1 x kh x kw` (the baseline path).
     conv: HashMap<usize, Tensor>,
+    /// 1 x 1 CONV_2D filters as `O x C` matrices (the direct path).
+    pointwise: HashMap<usize, Tensor>,
     /// Depthwise filters as `kh x kw x C` floats (TFLite's layout without the leading 1).
     taps: HashMap<usize, Vec<f32>>,
+    /// Convolution biases as floats (the direct path's fused bias).
+    biases: HashMap<usize, Vec<f32>>,
+    /// The kernels the convolutions run on.
+    path: ConvPath,
     /// Nodes left to run per frame.
     plan: Vec<usize>,
     device: Device,
@@ -165,7 +194,9 @@ impl Interpreter {
             }
         }
         let mut conv = HashMap::new();
+        let mut pointwise = HashMap::new();
         let mut taps = HashMap::new();
+        let mut biases = HashMap::new();
         for &n in &plan {
             let node = &graph.nodes[n];
             let filter_of = |f: &usize| {
@@ -173,9 +204,21 @@ impl Interpreter {
                     TfliteError::Invalid(format!("node {n}: filter is not a float constant"))
                 })
             };
+            let bias = match &node.op {
+                Op::Conv2d { bias, .. } | Op::DepthwiseConv2d { bias, .. } => *bias,
+                _ => None,
+            };
+            if let Some(b) = bias.and_then(|b| consts.get(&b).map(|t| (b, t))) {
+                let v = b.1.flatten_all().and_then(|t| t.to_vec1::<f32>());
+                biases.insert(b.0, v.map_err(run_err(n, &node.op))?);
+            }
             match &node.op {
                 Op::Conv2d { filter, .. } => {
                     let w = filter_of(filter)?;
+                    if let [o, 1, 1, c] = *w.dims() {
+                        let m = w.reshape((o, c)).and_then(|t| t.contiguous());
+                        pointwise.insert(*filter, m.map_err(run_err(n, &node.op))?);
+                    }
                     let w = w.permute((0, 3, 1, 2)).and_then(|t| t.contiguous());
                     conv.insert(*filter, w.map_err(run_err(n, &node.op))?);
                 }
@@ -192,6 +235,8 @@ impl Interpreter {
                         .and_then(|t| t.to_vec1::<f32>())
                         .map_err(run_err(n, &node.op))?;
                     taps.insert(*filter, v);
+                    let grouped = w.permute((3, 0, 1, 2)).and_then(|t| t.contiguous());
+                    conv.insert(*filter, grouped.map_err(run_err(n, &node.op))?);
                 }
                 _ => {}
             }
@@ -210,10 +255,24 @@ impl Interpreter {
             consts,
             ints,
             conv,
+            pointwise,
             taps,
+            biases,
+            path: ConvPath::default(),
             plan,
             device,
         })
+    }
+
+    /// The same model running its convolutions on `path`.
+    pub fn with_conv_path(mut self, path: ConvPath) -> Self {
+        self.path = path;
+        self
+    }
+
+    /// The kernels the convolutions run on.
+    pub fn conv_path(&self) -> ConvPath {
+        self.path
     }
 
     /// The input's NHWC shape.
@@ -321,14 +380,27 @@ impl Interpreter {
                 window,
             } => {
                 let x = get(*input)?.nchw().map_err(&err)?;
-                let w = self.conv.get(filter).ok_or_else(|| TfliteError::Run {
+                let unprepared = || TfliteError::Run {
                     node: n,
                     op: op.name(),
                     reason: "filter not prepared".into(),
-                })?;
-                let (_, _, kh, kw) = w.dims4().map_err(&err)?;
-                let y = conv2d(&x, w, window, [kh, kw]).map_err(&err)?;
-                let y = self.bias_act(y, *bias, window.activation).map_err(&err)?;
+                };
+                let direct = match self.pointwise.get(filter) {
+                    Some(m) if self.path == ConvPath::Direct && window.stride == [1, 1] => Some(m),
+                    _ => None,
+                };
+                let y = match direct {
+                    Some(m) => {
+                        let b = self.bias_values(*bias, n, op)?;
+                        pointwise(&x, m, b, window.activation).map_err(&err)?
+                    }
+                    None => {
+                        let w = self.conv.get(filter).ok_or_else(unprepared)?;
+                        let (_, _, kh, kw) = w.dims4().map_err(&err)?;
+                        let y = conv2d(&x, w, window, [kh, kw], 1).map_err(&err)?;
+                        self.bias_act(y, *bias, window.activation).map_err(&err)?
+                    }
+                };
                 Value::Nchw(y)
             }
             Op::DepthwiseConv2d {
@@ -362,8 +434,24 @@ impl Interpreter {
                 } else {
                     x
                 };
-                let y = depthwise(&x, taps, window, [kdims[1], kdims[2]]).map_err(&err)?;
-                Value::Nchw(self.bias_act(y, *bias, window.activation).map_err(&err)?)
+                let k = [kdims[1], kdims[2]];
+                let y = match self.path {
+                    ConvPath::Direct => {
+                        let b = self.bias_values(*bias, n, op)?;
+                        depthwise(&x, taps, window, k, b, window.activation).map_err(&err)?
+                    }
+                    ConvPath::Candle => {
+                        let w = self.conv.get(filter).ok_or_else(|| TfliteError::Run {
+                            node: n,
+                            op: op.name(),
+                            reason: "filter not prepared".into(),
+                        })?;
+                        let groups = w.dims4().map_err(&err)?.0;
+                        let y = conv2d(&x, w, window, k, groups).map_err(&err)?;
+                        self.bias_act(y, *bias, window.activation).map_err(&err)?
+                    }
+                };
+                Value::Nchw(y)
             }
             Op::MaxPool2d {
                 input,
@@ -538,6 +626,26 @@ impl Interpreter {
         })
     }
 
+    /// The float values of a convolution's bias (`None` without one).
+    fn bias_values(
+        &self,
+        bias: Option<usize>,
+        node: usize,
+        op: &Op,
+    ) -> Result<Option<&[f32]>, TfliteError> {
+        bias.map(|b| {
+            self.biases
+                .get(&b)
+                .map(Vec::as_slice)
+                .ok_or_else(|| TfliteError::Run {
+                    node,
+                    op: op.name(),
+                    reason: "bias is not a float constant".into(),
+                })
+        })
+        .transpose()
+    }
+
     fn bias_act(
         &self,
         y: Tensor,
@@ -598,11 +706,13 @@ fn pad_value(x: &Tensor, [t, b, l, r]: [usize; 4], value: f32) -> candle_core::R
     Tensor::cat(&parts, 3)
 }
 
+/// candle's `conv2d` with TFLite's padding (asymmetric SAME padding done beforehand).
 fn conv2d(
     x: &Tensor,
     w: &Tensor,
     win: &Window,
     [kh, kw]: [usize; 2],
+    groups: usize,
 ) -> candle_core::Result<Tensor> {
     let (_, _, h, wd) = x.dims4()?;
     if win.stride[0] != win.stride[1] || win.dilation[0] != win.dilation[1] {
@@ -619,21 +729,82 @@ fn conv2d(
     } else {
         (pad_value(x, [pt, pb, pl, pr], 0.0)?, 0)
     };
-    x.conv2d(w, p, win.stride[0], win.dilation[0], 1)
+    x.conv2d(w, p, win.stride[0], win.dilation[0], groups)
+}
+
+/// A 1 x 1, stride-1 convolution of the NCHW `x` with the `O x C` matrix `m`: per image one
+/// matrix product `m · x[C, H·W]` (the one candle's `conv2d` makes for this case, so the sums
+/// are the same), then `+ bias` and the activation in one pass over the output.
+fn pointwise(
+    x: &Tensor,
+    m: &Tensor,
+    bias: Option<&[f32]>,
+    act: Activation,
+) -> candle_core::Result<Tensor> {
+    let (n, c, h, w) = x.dims4()?;
+    let (o, cm) = m.dims2()?;
+    if cm != c || bias.is_some_and(|b| b.len() != o) {
+        candle_core::bail!(
+            "1x1 filter {o}x{cm} (bias {:?}) for {c} channels",
+            bias.map(<[f32]>::len)
+        );
+    }
+    let x = x.contiguous()?;
+    let mut out = Vec::with_capacity(n * o * h * w);
+    for b in 0..n {
+        let y = m.matmul(&x.get(b)?.reshape((c, h * w))?)?;
+        out.extend(y.flatten_all()?.to_vec1::<f32>()?);
+    }
+    for plane in out.chunks_exact_mut(o * h * w) {
+        bias_act_planes(plane, h * w, bias, act);
+    }
+    Tensor::from_vec(out, (n, o, h, w), x.device())
+}
+
+/// `+ bias[ch]` and the activation on the channel planes (`plane` values each) of one image,
+/// the operations and order of candle's `broadcast_add`, `relu` / `clamp` (maximum, then
+/// minimum) and `tanh`, so the result is bit-identical to the tensor-op path.
+fn bias_act_planes(values: &mut [f32], plane: usize, bias: Option<&[f32]>, act: Activation) {
+    let clamp = |v: f32, lo: f32, hi: f32| {
+        let v = if v < lo { lo } else { v };
+        if v > hi { hi } else { v }
+    };
+    for (ch, p) in values.chunks_exact_mut(plane).enumerate() {
+        let b = bias.map(|b| b[ch]);
+        for v in p.iter_mut() {
+            if let Some(b) = b {
+                *v += b;
+            }
+            *v = match act {
+                Activation::None => *v,
+                Activation::Relu => v.max(0.0),
+                Activation::Relu6 => clamp(*v, 0.0, 6.0),
+                Activation::ReluN1To1 => clamp(*v, -1.0, 1.0),
+                Activation::Tanh => v.tanh(),
+            };
+        }
+    }
 }
 
 /// Depthwise convolution on the contiguous NCHW values: each output channel is its input
 /// channel correlated with its own `kh x kw` kernel (TFLite's SAME/VALID padding, strides,
-/// dilations), taps accumulated in a fixed order.
+/// dilations), taps accumulated in a fixed order, then `+ bias` and the activation. One
+/// thread: splitting the planes over the two cores was slower on the shared 2-core machine.
 fn depthwise(
     x: &Tensor,
     taps: &[f32],
     win: &Window,
     [kh, kw]: [usize; 2],
+    bias: Option<&[f32]>,
+    act: Activation,
 ) -> candle_core::Result<Tensor> {
     let (n, c, h, w) = x.dims4()?;
-    if taps.len() != kh * kw * c {
-        candle_core::bail!("{} filter values for {kh}x{kw}x{c}", taps.len());
+    if taps.len() != kh * kw * c || bias.is_some_and(|b| b.len() != c) {
+        candle_core::bail!(
+            "{} filter values (bias {:?}) for {kh}x{kw}x{c}",
+            taps.len(),
+            bias.map(<[f32]>::len)
+        );
     }
     let xs = x.flatten_all()?.to_vec1::<f32>()?;
     let [sh, sw] = win.stride;
@@ -648,29 +819,58 @@ fn depthwise(
     let ho = (hp - span_h) / sh + 1;
     let wo = (wp - span_w) / sw + 1;
     let mut out = vec![0f32; n * c * ho * wo];
-    for (plane, dst) in out.chunks_exact_mut(ho * wo).enumerate() {
+    let run_plane = |plane: usize, dst: &mut [f32]| {
         let ch = plane % c;
         let src = &xs[plane * h * w..(plane + 1) * h * w];
         for i in 0..kh {
             for j in 0..kw {
                 let wt = taps[(i * kw + j) * c + ch];
+                // Only the columns that read inside the row: a tight loop the compiler
+                // vectorizes; the per-output order of the taps stays (i, j) row-major.
+                let shift = (j * dw) as isize - pl as isize;
+                let cols = valid_columns(shift, sw, w, wo);
+                if cols.is_empty() {
+                    continue;
+                }
+                let first = (cols.start * sw).saturating_add_signed(shift);
                 for (oy, drow) in dst.chunks_exact_mut(wo).enumerate() {
                     let iy = (oy * sh + i * dh) as isize - pt as isize;
                     if iy < 0 || iy >= h as isize {
                         continue;
                     }
-                    let row = &src[iy as usize * w..(iy as usize + 1) * w];
-                    for (ox, d) in drow.iter_mut().enumerate() {
-                        let ix = (ox * sw + j * dw) as isize - pl as isize;
-                        if ix >= 0 && ix < w as isize {
-                            *d += wt * row[ix as usize];
+                    let row = &src[iy as usize * w + first..(iy as usize + 1) * w];
+                    let drow = &mut drow[cols.clone()];
+                    if sw == 1 {
+                        for (d, v) in drow.iter_mut().zip(row) {
+                            *d += wt * v;
+                        }
+                    } else {
+                        for (d, v) in drow.iter_mut().zip(row.iter().step_by(sw)) {
+                            *d += wt * v;
                         }
                     }
                 }
             }
         }
+        bias_act_planes(dst, ho * wo, bias.map(|b| &b[ch..=ch]), act);
+    };
+    for (plane, dst) in out.chunks_exact_mut(ho * wo).enumerate() {
+        run_plane(plane, dst);
     }
     Tensor::from_vec(out, (n, c, ho, wo), x.device())
+}
+
+/// The output columns `ox < wo` whose input column `ox · stride + shift` lies in `0..w`.
+fn valid_columns(shift: isize, stride: usize, w: usize, wo: usize) -> std::ops::Range<usize> {
+    let s = stride as isize;
+    let lo = if shift >= 0 { 0 } else { (-shift + s - 1) / s };
+    let last = w as isize - 1 - shift;
+    let hi = if last < 0 {
+        0
+    } else {
+        (last / s + 1).min(wo as isize)
+    };
+    lo as usize..hi.max(lo) as usize
 }
 
 fn activate(y: Tensor, act: Activation) -> candle_core::Result<Tensor> {
@@ -680,5 +880,86 @@ fn activate(y: Tensor, act: Activation) -> candle_core::Result<Tensor> {
         Activation::Relu6 => y.clamp(0f32, 6f32),
         Activation::ReluN1To1 => y.clamp(-1f32, 1f32),
         Activation::Tanh => y.tanh(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The depthwise kernel against candle's grouped `conv2d` on odd sizes, SAME and VALID
+    /// padding, strides 1 and 2, dilation 2: the edge columns and rows are where the direct
+    /// loop's ranges could go wrong.
+    #[test]
+    fn depthwise_matches_candle_grouped_conv() {
+        for (c, h, w) in [(3, 7, 9), (8, 16, 15)] {
+            depthwise_case(c, h, w);
+        }
+    }
+
+    fn depthwise_case(c: usize, h: usize, w: usize) {
+        let dev = Device::Cpu;
+        let xs: Vec<f32> = (0..c * h * w)
+            .map(|i| ((i * 37) % 23) as f32 - 11.0)
+            .collect();
+        let x = Tensor::from_vec(xs, (1, c, h, w), &dev).unwrap();
+        for (padding, stride, dilation, k, activation) in [
+            (Padding::Same, 1, 1, 3, Activation::None),
+            (Padding::Same, 2, 1, 3, Activation::None),
+            (Padding::Same, 2, 1, 5, Activation::None),
+            (Padding::Valid, 2, 1, 3, Activation::None),
+            (Padding::Same, 1, 2, 3, Activation::None),
+            (Padding::Same, 2, 1, 5, Activation::Relu6),
+        ] {
+            let taps: Vec<f32> = (0..k * k * c)
+                .map(|i| ((i * 13) % 7) as f32 - 3.0)
+                .collect();
+            let bias: Vec<f32> = (0..c).map(|i| i as f32 * 0.5 - 1.0).collect();
+            let win = Window {
+                padding,
+                stride: [stride; 2],
+                dilation: [dilation; 2],
+                activation,
+            };
+            let ours = depthwise(&x, &taps, &win, [k, k], Some(&bias), win.activation).unwrap();
+            let filter = Tensor::from_vec(taps, (1, k, k, c), &dev)
+                .and_then(|t| t.permute((3, 0, 1, 2)))
+                .and_then(|t| t.contiguous())
+                .unwrap();
+            let b = Tensor::from_vec(bias, (1, c, 1, 1), &dev).unwrap();
+            let theirs = conv2d(&x, &filter, &win, [k, k], c)
+                .and_then(|y| y.broadcast_add(&b))
+                .and_then(|y| activate(y, win.activation))
+                .unwrap();
+            assert_eq!(
+                ours.dims(),
+                theirs.dims(),
+                "{padding:?} {stride} {dilation} {k}"
+            );
+            let (a, b): (Vec<f32>, Vec<f32>) = (
+                ours.flatten_all().unwrap().to_vec1().unwrap(),
+                theirs.flatten_all().unwrap().to_vec1().unwrap(),
+            );
+            // Small integers: every sum is exact, whatever the order.
+            assert_eq!(
+                a, b,
+                "{padding:?} stride {stride} dilation {dilation} kernel {k}"
+            );
+        }
+    }
+
+    #[test]
+    fn valid_columns_stay_inside_the_row() {
+        for (shift, stride, w, wo) in [(-2, 1, 9, 9), (-1, 2, 9, 5), (2, 1, 9, 9), (3, 2, 4, 4)] {
+            let r = valid_columns(shift, stride, w, wo);
+            for ox in 0..wo {
+                let ix = (ox * stride) as isize + shift;
+                assert_eq!(
+                    r.contains(&ox),
+                    ix >= 0 && ix < w as isize,
+                    "{shift} {stride} {ox}"
+                );
+            }
+        }
     }
 }

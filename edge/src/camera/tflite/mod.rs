@@ -15,7 +15,7 @@ use std::path::Path;
 
 pub use flatbuffer::FlatbufferError;
 pub use graph::Graph;
-pub use interpreter::{Interpreter, Output};
+pub use interpreter::{ConvPath, Interpreter, Output};
 
 /// What can go wrong while reading or running a TFLite model.
 #[derive(Debug, thiserror::Error)]
