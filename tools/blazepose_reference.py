@@ -16,6 +16,12 @@ small): scikit-image's `astronaut.png` (NASA, public domain) and matplotlib's
 `grace_hopper.jpg` (public domain). The synthetic render (`synthetic_supine.png`) is written by
 the ignored Rust test `write_synthetic_test_image` in `edge/tests/camera_blazepose.rs`.
 
+Note: `mediapipe.solutions.pose` in 0.10.21 runs the landmark heatmap refinement with the
+calculator's default 9 x 9 kernel, not the 7 x 7 of the graph file: `solutions/pose.py` never
+imports `refine_landmarks_from_heatmap_calculator_pb2`, so that option is dropped on the way to
+C++. SAMe matches this runtime (`HEATMAP_KERNEL` in `edge/src/camera/blazepose/landmarks.rs`;
+evidence in `edge/tests/data/camera/README.md`).
+
 Two things are recorded per the brief "compare the same stages":
 
 1. The pipeline, through the official graph (`mediapipe.solutions.pose`, static image mode,
