@@ -3,7 +3,7 @@
 //! (format: `docs/cohort.md`), caching the registrations so that a retraining after a
 //! regression change only fits.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
@@ -84,6 +84,20 @@ pub struct PriorArgs {
     pub json: bool,
 }
 
+/// Writes `manifest` as pretty JSON beside the asset `out`, named `<stem>.manifest.json`;
+/// returns its path.
+fn write_manifest(out: &Path, manifest: &impl serde::Serialize) -> anyhow::Result<PathBuf> {
+    let stem = out
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "asset".into());
+    let path = out.with_file_name(format!("{stem}.manifest.json"));
+    let mut text = serde_json::to_string_pretty(manifest)?;
+    text.push('\n');
+    std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
+    Ok(path)
+}
+
 fn default_cache() -> Option<PathBuf> {
     std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cache").join("same").join("ari"))
 }
@@ -110,16 +124,7 @@ fn run_templates(args: &TemplatesArgs) -> anyhow::Result<ExitCode> {
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
-    let stem = args
-        .out
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "ari_templates".into());
-    let manifest_path = args.out.with_file_name(format!("{stem}.manifest.json"));
-    let mut text = serde_json::to_string_pretty(&manifest)?;
-    text.push('\n');
-    std::fs::write(&manifest_path, text)
-        .with_context(|| format!("writing {}", manifest_path.display()))?;
+    let manifest_path = write_manifest(&args.out, &manifest)?;
     for t in &manifest.templates {
         println!(
             "{:<20} {:<10} {:>5} vertices {:>5} faces",
@@ -215,16 +220,7 @@ fn run_prior(args: &PriorArgs) -> anyhow::Result<ExitCode> {
         "organs": trained.asset.organs.len(),
         "bones": trained.asset.bones.iter().map(|b| b.bone.as_str()).collect::<Vec<_>>(),
     });
-    let stem = args
-        .out
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "ari_prior".into());
-    let manifest_path = args.out.with_file_name(format!("{stem}.manifest.json"));
-    let mut text = serde_json::to_string_pretty(&manifest)?;
-    text.push('\n');
-    std::fs::write(&manifest_path, text)
-        .with_context(|| format!("writing {}", manifest_path.display()))?;
+    let manifest_path = write_manifest(&args.out, &manifest)?;
     let r = &trained.registration;
     let summary = serde_json::json!({
         "out": args.out.display().to_string(),

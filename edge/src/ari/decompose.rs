@@ -310,8 +310,8 @@ pub(crate) mod tests {
         assert!(d.rmse < 1e-9);
     }
 
-    #[test]
-    fn scaled_ellipsoid_gives_its_log_scale() {
+    /// An icosphere-3 ellipsoid of semi-axes 80, 50 and 30 mm, with its statistics.
+    fn ellipsoid() -> (Vec<Point3<f64>>, TemplateStats) {
         let (unit, _) = crate::ari::template::icosphere(3);
         let axes = Vector3::new(0.08, 0.05, 0.03);
         let template: Vec<_> = unit
@@ -319,6 +319,12 @@ pub(crate) mod tests {
             .map(|u| Point3::from(u.component_mul(&axes)))
             .collect();
         let stats = TemplateStats::of(&template);
+        (template, stats)
+    }
+
+    #[test]
+    fn scaled_ellipsoid_gives_its_log_scale() {
+        let (template, stats) = ellipsoid();
         let scale = Vector3::new(1.2, 0.9, 1.1);
         let instance: Vec<_> = template
             .iter()
@@ -348,13 +354,7 @@ pub(crate) mod tests {
 
     #[test]
     fn a_registered_instance_gives_its_rotation_shift_and_scale() {
-        let (unit, _) = crate::ari::template::icosphere(3);
-        let axes = Vector3::new(0.08, 0.05, 0.03);
-        let template: Vec<_> = unit
-            .iter()
-            .map(|u| Point3::from(u.component_mul(&axes)))
-            .collect();
-        let stats = TemplateStats::of(&template);
+        let (template, stats) = ellipsoid();
         let r = Rotation3::from_euler_angles(0.3, -0.2, 0.5);
         let scale = Vector3::new(1.2, 0.9, 1.1);
         let shift = Vector3::new(0.01, -0.02, 0.03);
