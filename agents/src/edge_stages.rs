@@ -2,6 +2,7 @@
 //! body model, ARI instantiates the anatomy on the fitted rig, and ATI turns the grounded
 //! target into probe initialization poses. Geometry lives in `same-edge`.
 
+use std::sync::Mutex;
 use std::time::Instant;
 
 use same_edge::ari::{Options as AriOptions, Prior};
@@ -10,7 +11,7 @@ use same_edge::body::BodyModel;
 use same_edge::body::fit::{FitOptions, fit_observation};
 use same_schemas::{
     AnatomyState, AssetKind, AssetRef, BodyObservation, BodyState, Envelope, Frame, GroundedTarget,
-    ProbeInitialization, Producer, SCHEMA_VERSION, StageLatency, Transform,
+    MessageId, ProbeInitialization, Producer, SCHEMA_VERSION, StageLatency, Transform,
 };
 use serde::Deserialize;
 
@@ -106,6 +107,9 @@ pub struct EdgeStages {
     ati: Ati,
     robot_base: Option<CameraToRobotBase>,
     assets: Vec<AssetRef>,
+    /// The body state of the last observation fitted, by its message id: every target of a
+    /// session reuses its observation, and the fit (a third of a second) is deterministic.
+    last_fit: Mutex<Option<(MessageId, BodyState)>>,
 }
 
 pub(crate) fn manifest_asset(kind: AssetKind, manifest: &str) -> anyhow::Result<AssetRef> {
@@ -145,6 +149,7 @@ impl EdgeStages {
             ati: Ati::default(),
             robot_base: None,
             assets,
+            last_fit: Mutex::new(None),
         })
     }
 
@@ -162,6 +167,35 @@ impl EdgeStages {
     /// The assets every output is computed with.
     pub fn assets(&self) -> &[AssetRef] {
         &self.assets
+    }
+
+    /// The body state of `observation` (its envelope a placeholder), fitted once per
+    /// observation message.
+    fn fit(&self, observation: &BodyObservation) -> Result<BodyState, StageError> {
+        let id = &observation.envelope.message_id;
+        let cached = |slot: &Option<(MessageId, BodyState)>| {
+            slot.as_ref()
+                .filter(|(m, _)| m == id)
+                .map(|(_, b)| b.clone())
+        };
+        if let Some(body) = cached(&self.last_fit.lock().unwrap_or_else(|p| p.into_inner())) {
+            return Ok(body);
+        }
+        let fitted = fit_observation(&self.model, observation, &FitOptions::default())?;
+        let body = BodyState {
+            schema_version: SCHEMA_VERSION,
+            envelope: observation.envelope.clone(),
+            observation_message: Some(id.clone()),
+            macros: fitted.macros(),
+            rest_rig: fitted.rest_rig(),
+            posed_rig: fitted.posed_rig()?,
+            skin: fitted.skin()?,
+            acs: fitted.acs()?,
+            fit: fitted.quality(),
+            synthetic: observation.synthetic,
+        };
+        *self.last_fit.lock().unwrap_or_else(|p| p.into_inner()) = Some((id.clone(), body.clone()));
+        Ok(body)
     }
 
     /// Runs fit, ARI and ATI. Envelopes, stamped by `producer`, name both inputs as parents
@@ -190,22 +224,10 @@ impl EdgeStages {
         };
 
         let t = Instant::now();
-        let fitted = fit_observation(&self.model, observation, &FitOptions::default())?;
-        let skin = fitted.skin()?;
-        let posed_rig = fitted.posed_rig()?;
+        let mut body = self.fit(observation)?;
         let fit_latency = timed("body.fit", t);
-        let body = BodyState {
-            schema_version: SCHEMA_VERSION,
-            envelope: envelope(vec![fit_latency.clone()]),
-            observation_message: Some(observation.envelope.message_id.clone()),
-            macros: fitted.macros(),
-            rest_rig: fitted.rest_rig(),
-            posed_rig: posed_rig.clone(),
-            skin: skin.clone(),
-            acs: fitted.acs()?,
-            fit: fitted.quality(),
-            synthetic: observation.synthetic,
-        };
+        body.envelope = envelope(vec![fit_latency.clone()]);
+        let (skin, posed_rig) = (body.skin.clone(), body.posed_rig.clone());
 
         let t = Instant::now();
         let instance = self

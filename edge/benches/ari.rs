@@ -6,31 +6,18 @@
 //!
 //! `cargo bench -p same-edge --bench ari`
 
+#[path = "../tests/ari_support/mod.rs"]
+mod ari_support;
+
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use same_edge::ari::{Options, Prior, Skeleton};
-use same_edge::body::{BodyModel, JointTransform};
-use same_schemas::{Frame, MacroParameters, OrganKey};
-
-fn rest_skeleton() -> Skeleton {
-    let model = BodyModel::committed().expect("committed body model");
-    let macros = MacroParameters {
-        gender: 1.0,
-        age: 0.5,
-        muscle: 0.5,
-        weight: 0.5,
-        height: 0.5,
-        proportions: 0.5,
-    };
-    let shaped = model.shape(&macros).expect("valid macros");
-    Skeleton::from_rig(&shaped.rest_rig(Frame::World, &JointTransform::identity()))
-        .expect("the rest rig has the whitelist joints")
-}
+use same_edge::ari::{Options, Prior};
+use same_schemas::OrganKey;
 
 fn bench(c: &mut Criterion) {
     let prior = Prior::committed().expect("committed prior");
-    let skeleton = rest_skeleton();
+    let skeleton = ari_support::rest_skeleton();
     let liver = OrganKey::new("liver").expect("organ key");
     let organs = prior.organs().count();
     let meshes = Options { meshes: true };

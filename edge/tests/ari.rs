@@ -1,6 +1,8 @@
 //! ARI end to end: the committed prior loads, matches its manifest and instantiates on the
 //! body model's rest rig; `build_prior_v3` (ignored: needs `data/anatomy`) regenerates it.
 
+mod ari_support;
+
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -34,26 +36,10 @@ fn committed_prior_matches_its_manifest() {
     );
 }
 
-fn rest_skeleton() -> Skeleton {
-    let model = BodyModel::from_asset_bytes(include_bytes!("../assets/body_model_v1.bin"))
-        .expect("committed body model");
-    let macros = MacroParameters {
-        gender: 1.0,
-        age: 0.5,
-        muscle: 0.5,
-        weight: 0.5,
-        height: 0.5,
-        proportions: 0.5,
-    };
-    let shaped = model.shape(&macros).expect("valid macros");
-    let rig = shaped.rest_rig(Frame::World, &JointTransform::identity());
-    Skeleton::from_rig(&rig).expect("the rest rig has the whitelist joints")
-}
-
 #[test]
 fn prior_instantiates_valid_organs_on_the_body_model_fast() {
     let prior = Prior::committed().unwrap();
-    let skeleton = rest_skeleton();
+    let skeleton = ari_support::rest_skeleton();
     let organs = prior.instantiate(&skeleton, Options { meshes: true });
     assert_eq!(organs.len(), prior.organs().count());
     let acs = skeleton.acs();
@@ -137,7 +123,7 @@ fn instantiated_organs_carry_the_template_topology_and_their_landmarks() {
     use same_edge::ari::template::library::TemplateLibrary;
     let prior = Prior::committed().unwrap();
     let library = TemplateLibrary::committed().unwrap();
-    let skeleton = rest_skeleton();
+    let skeleton = ari_support::rest_skeleton();
     for o in prior.instantiate(&skeleton, Options { meshes: true }) {
         let mesh = o.mesh.as_ref().unwrap();
         assert!(
@@ -181,7 +167,7 @@ fn instantiated_organs_carry_the_template_topology_and_their_landmarks() {
 fn unknown_organ_and_bad_assets_are_typed_errors() {
     let prior = Prior::committed().unwrap();
     let stomach = OrganKey::new("stomach").unwrap();
-    let err = prior.instantiate_organ(&rest_skeleton(), stomach, Options::default());
+    let err = prior.instantiate_organ(&ari_support::rest_skeleton(), stomach, Options::default());
     assert!(matches!(err, Err(AriError::UnknownOrgan(_))));
     assert!(matches!(Prior::from_bytes(b"{}"), Err(AriError::Asset(_))));
 }
@@ -197,7 +183,7 @@ fn degenerate_rigs_are_typed_errors() {
     s.set(Joint::Neck, Point3::new(0.0, 0.7, 0.0));
     assert!(matches!(s.complete(), Err(AriError::DegenerateRig(_))));
     // A non-finite joint.
-    let mut joints = *rest_skeleton().joints();
+    let mut joints = *ari_support::rest_skeleton().joints();
     joints[Joint::Neck.index()].x = f64::NAN;
     assert!(matches!(
         Skeleton::new(joints),

@@ -6,7 +6,6 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use super::phantoms;
-use anyhow::Context as _;
 use same_edge::ari::eval::report;
 use same_edge::ari::eval::{Protocol, run};
 use same_edge::ari::recipe;
@@ -58,9 +57,6 @@ pub fn run_ari(args: &AriArgs) -> anyhow::Result<ExitCode> {
     );
     let meta = phantoms.meta(command, args.report.as_ref(), start)?;
     let md = report::document(&out, &meta);
-    print!("{md}");
-    if let Some(path) = &args.report {
-        std::fs::write(path, &md).with_context(|| format!("writing {}", path.display()))?;
-    }
+    phantoms::publish(&md, args.report.as_deref())?;
     Ok(ExitCode::SUCCESS)
 }

@@ -5,7 +5,6 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
-use anyhow::Context as _;
 use same_edge::ati::eval::cohort;
 use same_edge::ati::eval::{Protocol, report};
 
@@ -53,9 +52,6 @@ pub fn run(args: &AtiArgs) -> anyhow::Result<ExitCode> {
     );
     let meta = phantoms.meta(command, args.report.as_ref(), start)?;
     let md = report::document(&run, &protocol, &meta);
-    print!("{md}");
-    if let Some(path) = &args.report {
-        std::fs::write(path, &md).with_context(|| format!("writing {}", path.display()))?;
-    }
+    phantoms::publish(&md, args.report.as_deref())?;
     Ok(ExitCode::SUCCESS)
 }

@@ -98,3 +98,12 @@ impl Phantoms {
         })
     }
 }
+
+/// Prints an evaluation report and, when `report` is given, writes it there too.
+pub fn publish(md: &str, report: Option<&Path>) -> anyhow::Result<()> {
+    print!("{md}");
+    if let Some(path) = report {
+        std::fs::write(path, md).with_context(|| format!("writing {}", path.display()))?;
+    }
+    Ok(())
+}

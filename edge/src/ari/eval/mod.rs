@@ -35,11 +35,11 @@ use self::baselines::{Baselines, Method, Observation, Prediction, oracle};
 use self::metrics::{OrganScore, TrueOrgan};
 use crate::ari::Prior;
 use crate::ari::cohort::Subject;
-use crate::ari::cohort::virtual_population::{Warp, generate_warped};
+use crate::ari::cohort::virtual_population::Warp;
 use crate::ari::prior::{self, sha256_hex};
 use crate::ari::recipe;
 use crate::ati::eval::EvalError;
-use crate::ati::eval::cohort::RealSubject;
+use crate::ati::eval::cohort::{RealSubject, Splits};
 use crate::ati::eval::phantom::Phantom;
 
 /// The organ of the inclusion criterion (the paper's).
@@ -287,46 +287,21 @@ pub fn run(
             ok
         })
         .collect();
-    let extra: Vec<&Subject> = training_only
-        .iter()
-        .filter(|s| {
-            let ok = s.skeleton.complete().is_ok();
-            if !ok {
-                run.skipped
-                    .push(format!("{}: no complete skeleton, not trained on", s.id));
-            }
-            ok
-        })
-        .collect();
     progress("virtual population");
     let t = Instant::now();
-    let populations: Vec<Vec<(Subject, Warp)>> = usable
-        .iter()
-        .map(|r| generate_warped(&r.subject, protocol.virtual_per_subject, protocol.seed))
-        .collect::<Result<_, _>>()?;
-    // Training-only subjects and all their virtual subjects train every prior.
-    let mut always: Vec<Subject> = Vec::new();
-    for s in &extra {
-        always.push((*s).clone());
-        always.extend(
-            generate_warped(s, protocol.virtual_per_subject, protocol.seed)?
-                .into_iter()
-                .map(|(v, _)| v),
-        );
-    }
+    let splits = Splits::new(
+        usable,
+        training_only,
+        protocol.virtual_per_subject,
+        protocol.seed,
+        &mut run.skipped,
+    )?;
     run.timings.push(("virtual population".into(), t.elapsed()));
 
     // (a) Leave one real subject out, with its virtual subjects.
     let t = Instant::now();
-    for (i, held) in usable.iter().enumerate() {
-        let mut training: Vec<Subject> = Vec::new();
-        for (j, other) in usable.iter().enumerate() {
-            if i != j {
-                training.push(other.subject.clone());
-                training.extend(populations[j].iter().map(|(s, _)| s.clone()));
-            }
-        }
-        training.extend(always.iter().cloned());
+    for (i, held) in splits.reals.iter().enumerate() {
+        let training = splits.leave_one_out(i);
         progress(&format!(
             "leave-one-out: training without {}",
             held.subject.id
@@ -339,10 +314,8 @@ pub fn run(
             .prior
             .organs()
             .filter(|k| {
-                usable
-                    .iter()
-                    .map(|r| &r.subject)
-                    .chain(extra.iter().copied())
+                splits
+                    .real_subjects()
                     .filter(|s| s.organs.contains_key(k))
                     .count()
                     >= 2
@@ -364,19 +337,11 @@ pub fn run(
 
     // (b) The held-out virtual split.
     let t = Instant::now();
-    let mut training: Vec<Subject> = usable.iter().map(|r| r.subject.clone()).collect();
-    for p in &populations {
-        training.extend(
-            p.iter()
-                .take(protocol.virtual_training)
-                .map(|(s, _)| s.clone()),
-        );
-    }
-    training.extend(always.iter().cloned());
+    let training = splits.virtual_split(protocol.virtual_training);
     progress("virtual split: training");
     if let Some(fold) = train_fold("virtual split".into(), &training, protocol, &mut run)? {
         let organs: Vec<OrganKey> = fold.prior.organs().collect();
-        for (real, population) in usable.iter().zip(&populations) {
+        for (real, population) in splits.reals.iter().zip(&splits.populations) {
             for (s, warp) in population.iter().skip(protocol.virtual_training) {
                 progress(&format!("virtual split: {}", s.id));
                 let phantom = real.phantom.warped(warp.clone());

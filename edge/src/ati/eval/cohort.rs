@@ -95,6 +95,86 @@ pub fn load_icrp(dir: &Path) -> Result<Vec<RealSubject>, EvalError> {
         .collect()
 }
 
+/// The training sets of both evaluations' splits: the scored real subjects, each with its
+/// virtual subjects (and their warps, for the warped phantoms), and the training-only
+/// subjects, which with all their virtual subjects train every split.
+#[derive(Debug)]
+pub struct Splits<'r> {
+    pub reals: Vec<&'r RealSubject>,
+    /// `populations[i]`: the virtual subjects of `reals[i]`, with their warps.
+    pub populations: Vec<Vec<(Subject, Warp)>>,
+    /// The training-only subjects with a complete skeleton, each followed by its virtual
+    /// subjects ([`recipe::with_virtual_population`] of each).
+    pub always: Vec<Subject>,
+}
+
+impl<'r> Splits<'r> {
+    /// `per_subject` virtual subjects of each subject, seed `seed`; training-only subjects
+    /// without a complete skeleton are left out, with a line in `skipped`.
+    pub fn new(
+        reals: Vec<&'r RealSubject>,
+        training_only: &[Subject],
+        per_subject: usize,
+        seed: u64,
+        skipped: &mut Vec<String>,
+    ) -> Result<Self, EvalError> {
+        let populations = reals
+            .iter()
+            .map(|r| generate_warped(&r.subject, per_subject, seed))
+            .collect::<Result<_, _>>()?;
+        let mut always = Vec::new();
+        for s in training_only {
+            if s.skeleton.complete().is_err() {
+                skipped.push(format!("{}: no complete skeleton, not trained on", s.id));
+                continue;
+            }
+            always.extend(recipe::with_virtual_population(
+                std::slice::from_ref(s),
+                per_subject,
+                seed,
+            )?);
+        }
+        Ok(Splits {
+            reals,
+            populations,
+            always,
+        })
+    }
+
+    /// The training set without `reals[held]`: every other real subject with all its virtual
+    /// subjects, then the training-only ones.
+    pub fn leave_one_out(&self, held: usize) -> Vec<Subject> {
+        let mut training = Vec::new();
+        for (j, (r, population)) in self.reals.iter().zip(&self.populations).enumerate() {
+            if j != held {
+                training.push(r.subject.clone());
+                training.extend(population.iter().map(|(s, _)| s.clone()));
+            }
+        }
+        training.extend(self.always.iter().cloned());
+        training
+    }
+
+    /// The virtual split's training set: every real subject with its first `per_subject`
+    /// virtual subjects, then the training-only ones.
+    pub fn virtual_split(&self, per_subject: usize) -> Vec<Subject> {
+        let mut training: Vec<Subject> = self.reals.iter().map(|r| r.subject.clone()).collect();
+        for p in &self.populations {
+            training.extend(p.iter().take(per_subject).map(|(s, _)| s.clone()));
+        }
+        training.extend(self.always.iter().cloned());
+        training
+    }
+
+    /// The scored real subjects and the training-only ones.
+    pub fn real_subjects(&self) -> impl Iterator<Item = &Subject> {
+        self.reals
+            .iter()
+            .map(|r| &r.subject)
+            .chain(self.always.iter().filter(|s| !s.is_synthetic()))
+    }
+}
+
 /// A prior trained for one evaluation split.
 #[derive(Debug)]
 pub struct SplitPrior {
@@ -165,28 +245,13 @@ pub fn run(
         skipped: Vec::new(),
     };
     let t = Instant::now();
-    let mut populations: Vec<Vec<(Subject, Warp)>> = Vec::new();
-    for r in reals {
-        populations.push(generate_warped(
-            &r.subject,
-            protocol.virtual_per_subject,
-            recipe::POPULATION_SEED,
-        )?);
-    }
-    let mut always: Vec<Subject> = Vec::new();
-    for s in training_only {
-        if s.skeleton.complete().is_err() {
-            run.skipped
-                .push(format!("{}: no complete skeleton, not trained on", s.id));
-            continue;
-        }
-        always.push(s.clone());
-        always.extend(
-            generate_warped(s, protocol.virtual_per_subject, recipe::POPULATION_SEED)?
-                .into_iter()
-                .map(|(v, _)| v),
-        );
-    }
+    let splits = Splits::new(
+        reals.iter().collect(),
+        training_only,
+        protocol.virtual_per_subject,
+        recipe::POPULATION_SEED,
+        &mut run.skipped,
+    )?;
     run.timings.push(("virtual population".into(), t.elapsed()));
 
     let keep_priors = |p: &SplitPrior, run: &mut EvalRun| {
@@ -199,14 +264,7 @@ pub fn run(
     };
     // (a) Leave one real subject out (with its virtual subjects).
     for (i, held) in reals.iter().enumerate() {
-        let mut training: Vec<Subject> = Vec::new();
-        for (j, other) in reals.iter().enumerate() {
-            if i != j {
-                training.push(other.subject.clone());
-                training.extend(populations[j].iter().map(|(s, _)| s.clone()));
-            }
-        }
-        training.extend(always.iter().cloned());
+        let training = splits.leave_one_out(i);
         let Some(reference) = training.first().map(|s| s.id.clone()) else {
             run.skipped.push(format!(
                 "{}: no other real subject to train on",
@@ -240,21 +298,13 @@ pub fn run(
             .push((format!("trials of {}", held.subject.id), t.elapsed()));
     }
     // (b) The virtual split.
-    let mut training: Vec<Subject> = reals.iter().map(|r| r.subject.clone()).collect();
-    for p in &populations {
-        training.extend(
-            p.iter()
-                .take(protocol.virtual_training)
-                .map(|(s, _)| s.clone()),
-        );
-    }
-    training.extend(always.iter().cloned());
+    let training = splits.virtual_split(protocol.virtual_training);
     if let Some(reference) = training.first().map(|s| s.id.clone()) {
         progress("training the virtual split");
         let prior = train_split("virtual split".into(), &training, &reference)?;
         keep_priors(&prior, &mut run);
         let t = Instant::now();
-        for (r, population) in reals.iter().zip(&populations) {
+        for (r, population) in splits.reals.iter().zip(&splits.populations) {
             for (s, warp) in population.iter().skip(protocol.virtual_training) {
                 progress(&format!("trials of {}", s.id));
                 let bmi = reference_bmi(&r.subject.id).map(|b| b * warp.bmi_factor());
