@@ -285,6 +285,8 @@ fn build_prior_v3() {
         sources: vec![
             "data/anatomy/icrp110 AM, AF (ICRP Publication 110)".into(),
             "data/anatomy/hubmap_vh_male (HuBMAP Visible Human male, CC BY 4.0)".into(),
+            "data/anatomy/totalsegmentator_example (TotalSegmentator example CT, Apache-2.0)"
+                .into(),
         ],
         cache_dir: None,
     };

@@ -6,16 +6,20 @@ use std::time::Instant;
 
 use anyhow::Context as _;
 use same_edge::ari::cohort::Subject;
+use same_edge::ari::import::labels::TableKind;
 use same_edge::ari::instantiate::PRIOR_MANIFEST;
 use same_edge::ari::prior::sha256_hex;
 use same_edge::ati::eval::cohort::{self, RealSubject};
 use same_edge::ati::eval::report::DocumentMeta;
 
-/// The imported ICRP 110 phantoms (scored) and the HuBMAP male (training only), with their
-/// files' hashes and the import time.
+/// The imported ICRP 110 phantoms (scored), the HuBMAP male and the TotalSegmentator
+/// example (training only), with their files' hashes and the import time.
 pub struct Phantoms {
     pub subjects: Vec<RealSubject>,
-    /// Real subjects without a labelled volume: they train every prior but are not scored.
+    /// Real subjects that train every prior but are not scored: the HuBMAP male (no
+    /// labelled volume) and the TotalSegmentator example (a partial field of view: its
+    /// skeleton above T11 is extrapolated by the body model, so scoring on it would measure
+    /// the body fit, not the prior; its aorta and inferior vena cava are the only ones).
     pub training_only: Vec<Subject>,
     /// `(file, sha256)` of every input file, relative to the anatomy data folder.
     pub files: Vec<(String, String)>,
@@ -23,20 +27,32 @@ pub struct Phantoms {
     pub import_s: f64,
 }
 
-/// Imports the phantoms of `data/icrp110` (AM, AF and the label table) and the HuBMAP male
-/// meshes of `data/hubmap_vh_male`, each with its conditioning skeleton (the body model
-/// fitted to its skin).
+/// Imports the phantoms of `data/icrp110` (AM, AF and the label table), the HuBMAP male
+/// meshes of `data/hubmap_vh_male` and the TotalSegmentator example of
+/// `data/totalsegmentator_example` (segmentation, classes and CT), each with its
+/// conditioning skeleton (the body model fitted to its skin).
 pub fn import(data: &Path) -> anyhow::Result<Phantoms> {
     let icrp = data.join("icrp110");
     let hubmap = data.join("hubmap_vh_male");
+    let totalseg = data.join("totalsegmentator_example");
     eprintln!(
-        "importing {} (ICRP AM, AF) and {} (training only)",
+        "importing {} (ICRP AM, AF), {} and {} (training only)",
         icrp.display(),
-        hubmap.display()
+        hubmap.display(),
+        totalseg.display()
     );
     let t = Instant::now();
     let subjects = cohort::load_icrp(&icrp)?;
-    let training_only = vec![cohort::load_meshes("hubmap_vh_male", &hubmap)?];
+    let training_only = vec![
+        cohort::load_meshes("hubmap_vh_male", &hubmap)?,
+        cohort::load_segmented_ct(
+            "totalseg_example",
+            &totalseg.join("seg.nii.gz"),
+            &totalseg.join("classes.tsv"),
+            TableKind::TotalSegmentator,
+            &totalseg.join("ct.nii.gz"),
+        )?,
+    ];
     let import_s = t.elapsed().as_secs_f64();
     let digest = |p: &Path| -> anyhow::Result<String> {
         let bytes = std::fs::read(p).with_context(|| format!("{}", p.display()))?;
@@ -45,6 +61,12 @@ pub fn import(data: &Path) -> anyhow::Result<Phantoms> {
     let mut files = Vec::new();
     for name in ["AM.nii.gz", "AF.nii.gz", "labels.tsv"] {
         files.push((format!("icrp110/{name}"), digest(&icrp.join(name))?));
+    }
+    for name in ["seg.nii.gz", "classes.tsv", "ct.nii.gz"] {
+        files.push((
+            format!("totalsegmentator_example/{name}"),
+            digest(&totalseg.join(name))?,
+        ));
     }
     // The mesh folder as one line: sha256 over its sorted `name sha256` lines.
     let mut meshes: Vec<PathBuf> = std::fs::read_dir(&hubmap)

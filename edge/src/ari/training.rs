@@ -28,7 +28,9 @@ use crate::body::BodyModel;
 /// dense correspondence) changes, so that older cache entries are not reused. The template
 /// library and the body model are keyed by their sha256. Version 2: skeletons from the body
 /// model fitted to each skin ([`rig`](super::cohort::rig)), and dense correspondence.
-pub const REGISTRATION_VERSION: u32 = 2;
+/// Version 3: organs cut off by the field of view left out, skins from a CT, and skeletons
+/// fitted to a partial field of view.
+pub const REGISTRATION_VERSION: u32 = 3;
 
 /// How to train from a cohort.
 #[derive(Debug, Clone, PartialEq)]
@@ -122,9 +124,14 @@ pub fn cache_key(options: &TrainOptions, manifest: &CohortManifest) -> Result<St
     for (id, source) in &manifest.subjects {
         h.update(format!("\n{id}\n"));
         match source {
-            SubjectSource::Nifti { volume, labels, .. } => {
+            SubjectSource::Nifti {
+                volume, labels, ct, ..
+            } => {
                 h.update(file_digest(volume)?);
                 h.update(file_digest(labels)?);
+                if let Some(ct) = ct {
+                    h.update(format!("ct {}", file_digest(ct)?));
+                }
             }
             SubjectSource::Meshes { dir } => {
                 let mut files: Vec<PathBuf> = std::fs::read_dir(dir)

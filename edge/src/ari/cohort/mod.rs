@@ -9,6 +9,7 @@
 //! | `path` | the `.nii`/`.nii.gz` label map, or the mesh folder; relative to the directory |
 //! | `labels` | `nifti`: the label table (`id`, `group`[, `name`] columns); `meshes`: `-` |
 //! | `table` | `nifti`: `icrp` or `totalsegmentator` (how organ names are read); `meshes`: `-` |
+//! | `ct` (optional column) | `nifti` without a labelled body: the CT the skin is taken from ([`import::ct_skin`]); else `-` |
 //!
 //! Lines starting with `#` are comments. Every subject is imported into the *cohort frame*:
 //! metres, the scanner's (or library's) own origin, with body axes +x the subject's left,
@@ -27,6 +28,7 @@ use same_schemas::{Frame, Mesh};
 use super::error::AriError;
 use super::import::{self, ImportConfig, labels::TableKind};
 use super::skeleton::PartialSkeleton;
+use crate::body::fit::CutPlane;
 
 /// A triangle surface in the cohort frame, metres; at least one triangle, indices in range.
 #[derive(Debug, Clone, PartialEq)]
@@ -109,6 +111,10 @@ pub struct Subject {
     /// Bone key (`rib_cage`, `sternum`, `spine`, `pelvis`, `sacrum`) to surface.
     pub bones: BTreeMap<String, Surface>,
     pub skin: Option<Surface>,
+    /// For a subject imported from a volume, the box the volume images: its six outer
+    /// faces, inside towards the volume ([`LabelVolume::faces`](super::import::volume::LabelVolume::faces)).
+    /// A skin that reaches one of them was cut there (a CT's partial field of view).
+    pub imaged: Option<Vec<CutPlane>>,
     pub skeleton: PartialSkeleton,
     /// What the import skipped, and why.
     pub notes: Vec<String>,
@@ -133,6 +139,8 @@ pub enum SubjectSource {
         volume: PathBuf,
         labels: PathBuf,
         table: TableKind,
+        /// The CT whose body gives the skin, for a segmentation that labels organs only.
+        ct: Option<PathBuf>,
     },
     Meshes {
         dir: PathBuf,
@@ -173,14 +181,26 @@ impl CohortManifest {
             .ok_or_else(|| err("empty".into()))?
             .split('\t')
             .collect();
-        if header != ["subject", "kind", "path", "labels", "table"] {
+        const COLUMNS: [&str; 6] = ["subject", "kind", "path", "labels", "table", "ct"];
+        if header != COLUMNS[..5] && header != COLUMNS {
             return Err(err(format!("header {header:?}")));
         }
         for line in lines {
             let f: Vec<&str> = line.split('\t').map(str::trim).collect();
-            let [id, kind, p, labels, table] = f.as_slice() else {
-                return Err(err(format!("row `{line}` has {} columns, not 5", f.len())));
+            let (fields, ct) = match f.as_slice() {
+                [a, b, c, d, e] if header.len() == 5 => ([*a, *b, *c, *d, *e], None),
+                [a, b, c, d, e, ct] if header.len() == 6 => {
+                    ([*a, *b, *c, *d, *e], (*ct != "-").then(|| dir.join(ct)))
+                }
+                _ => {
+                    return Err(err(format!(
+                        "row `{line}` has {} columns, not {}",
+                        f.len(),
+                        header.len()
+                    )));
+                }
             };
+            let [id, kind, p, labels, table] = fields;
             let valid_id = !id.is_empty()
                 && id.len() <= 64
                 && id
@@ -189,14 +209,16 @@ impl CohortManifest {
             if !valid_id || subjects.iter().any(|(s, _)| s == id) {
                 return Err(err(format!("invalid or repeated subject id `{id}`")));
             }
-            let source = match *kind {
+            let source = match kind {
                 "nifti" => SubjectSource::Nifti {
                     volume: dir.join(p),
                     labels: dir.join(labels),
                     table: TableKind::parse(table)
                         .ok_or_else(|| err(format!("{id}: unknown table `{table}`")))?,
+                    ct,
                 },
-                "meshes" => SubjectSource::Meshes { dir: dir.join(p) },
+                "meshes" if ct.is_none() => SubjectSource::Meshes { dir: dir.join(p) },
+                "meshes" => return Err(err(format!("{id}: a mesh folder takes no `ct`"))),
                 other => return Err(err(format!("{id}: unknown kind `{other}`"))),
             };
             subjects.push(((*id).to_owned(), source));
@@ -213,9 +235,51 @@ impl CohortManifest {
                     volume,
                     labels,
                     table,
-                } => import::nifti_subject(id, volume, labels, *table, config),
+                    ct,
+                } => {
+                    let mut s = import::nifti_subject(id, volume, labels, *table, config)?;
+                    if let Some(ct) = ct {
+                        import::ct_skin(&mut s, ct, config)?;
+                    }
+                    Ok(s)
+                }
                 SubjectSource::Meshes { dir } => import::mesh_subject(id, dir),
             })
             .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_manifest_may_name_the_ct_of_a_segmentation() {
+        let dir = Path::new("/cohort");
+        let five = "subject\tkind\tpath\tlabels\ttable\nam\tnifti\tAM.nii.gz\tl.tsv\ticrp\n";
+        let m = CohortManifest::parse(five, Path::new("m.tsv"), dir).unwrap();
+        assert!(matches!(
+            &m.subjects[0].1,
+            SubjectSource::Nifti { ct: None, .. }
+        ));
+        let six = "subject\tkind\tpath\tlabels\ttable\tct\n\
+                   ts\tnifti\tseg.nii.gz\tc.tsv\ttotalsegmentator\tct.nii.gz\n\
+                   am\tnifti\tAM.nii.gz\tl.tsv\ticrp\t-\n\
+                   hm\tmeshes\thubmap\t-\t-\t-\n";
+        let m = CohortManifest::parse(six, Path::new("m.tsv"), dir).unwrap();
+        let SubjectSource::Nifti { ct, .. } = &m.subjects[0].1 else {
+            panic!("{m:?}");
+        };
+        assert_eq!(ct.as_deref(), Some(Path::new("/cohort/ct.nii.gz")));
+        assert!(matches!(
+            &m.subjects[1].1,
+            SubjectSource::Nifti { ct: None, .. }
+        ));
+        // A row of the wrong width, and a CT for a mesh folder, are errors.
+        let short = "subject\tkind\tpath\tlabels\ttable\tct\nam\tnifti\tAM.nii.gz\tl.tsv\ticrp\n";
+        assert!(CohortManifest::parse(short, Path::new("m.tsv"), dir).is_err());
+        let meshes_ct =
+            "subject\tkind\tpath\tlabels\ttable\tct\nhm\tmeshes\thubmap\t-\t-\tct.nii.gz\n";
+        assert!(CohortManifest::parse(meshes_ct, Path::new("m.tsv"), dir).is_err());
     }
 }

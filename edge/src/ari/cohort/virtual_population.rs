@@ -213,6 +213,7 @@ pub fn generate_warped(
                     .map(|(k, b)| (k.clone(), b.map(|p| warp.body(p))))
                     .collect(),
                 skin: real.skin.as_ref().map(|b| b.map(|p| warp.body(p))),
+                imaged: None,
                 skeleton: skel,
                 notes: vec![format!(
                     "virtual subject of `{}`, body scales {s:?}",

@@ -7,7 +7,15 @@
 //! structure below [`ImportConfig::min_structure_ml`], smooth with a Gaussian of σ = 1.0 voxel
 //! (organs, bones) or 1.2 (skin), and extract the isosurface at 0.5 (organs, bones) or 0.45
 //! (skin) with [`marching_cubes`]. Keypoints come from the bone labels ([`keypoints`]).
+//!
+//! An organ or bone whose label reaches an edge slice of the volume (any of its six faces) is
+//! cut off by the field of view and is not imported, with a note: its centroid, size and shape would
+//! be those of the visible part ([`truncated_faces`]). The aorta and the inferior vena cava
+//! ([`OPEN_ENDED`]) leave every field of view and are kept: they are the segment inside it.
+//! A label table without a body (TotalSegmentator) can take its skin from the CT itself
+//! ([`ct_skin`], [`ct_body`]).
 
+pub mod ct_body;
 pub mod keypoints;
 pub mod labels;
 pub mod marching_cubes;
@@ -140,6 +148,16 @@ pub fn volume_subject(
     let mut notes = Vec::new();
     let mut organs = BTreeMap::new();
     for (organ, ids) in &table.organs {
+        let cut = truncated_faces(raw, ids);
+        if !cut.is_empty() && !OPEN_ENDED.contains(&organ.as_str()) {
+            notes.push(format!(
+                "{}: cut off by the field of view (its label reaches the {} edge of the \
+                 volume), not imported",
+                organ.as_str(),
+                cut.join(" and ")
+            ));
+            continue;
+        }
         match mesh_structure(&volume, ids, &organ_meshing) {
             Some(s) => {
                 organs.insert(*organ, s);
@@ -153,29 +171,21 @@ pub fn volume_subject(
     }
     let mut bones = BTreeMap::new();
     for (bone, ids) in &table.bones {
+        let cut = truncated_faces(raw, ids);
+        if !cut.is_empty() {
+            notes.push(format!(
+                "{bone}: cut off by the field of view (its label reaches the {} edge of the \
+                 volume), not imported",
+                cut.join(" and ")
+            ));
+            continue;
+        }
         if let Some(s) = mesh_structure(&volume, ids, &organ_meshing) {
             bones.insert((*bone).to_owned(), s);
         }
     }
     let skin = if table.labels_body {
-        let coarse = raw.resample_isotropic(2.0 * config.voxel_m);
-        let body: Vec<u16> = (1..=u16::MAX).collect();
-        let skin = mesh_structure(
-            &coarse,
-            &body,
-            &Meshing {
-                sigma: config.sigma_skin_voxels,
-                iso: config.iso_skin,
-                min_component_ml: config.min_skin_ml,
-                min_total_ml: config.min_skin_ml,
-                largest_only: true,
-            },
-        )
-        .ok_or_else(|| AriError::EmptySkin {
-            subject: id.to_owned(),
-        })?;
-        check_skin(id, &skin)?;
-        Some(skin)
+        Some(mesh_skin(id, raw, config)?)
     } else {
         notes.push("skin: the label table does not label the whole body".into());
         None
@@ -187,9 +197,84 @@ pub fn volume_subject(
         organs,
         bones,
         skin,
+        imaged: raw.faces(),
         skeleton,
         notes,
     })
+}
+
+/// Organs whose label always leaves a field of view (long vessels): a cut end does not keep
+/// them out of the prior, which then holds the segment inside the field of view (as does
+/// their template, from the TotalSegmentator CT).
+pub const OPEN_ENDED: [&str; 2] = ["aorta", "inferior_vena_cava"];
+
+/// The faces of `volume` that the voxels with ids in `ids` reach, named by the body
+/// direction nearest each face's outward normal (`superior`, `left`, ...).
+pub fn truncated_faces(volume: &LabelVolume, ids: &[u16]) -> Vec<&'static str> {
+    let Some(faces) = volume.faces() else {
+        return Vec::new();
+    };
+    volume
+        .border_faces(ids)
+        .into_iter()
+        .map(|f| {
+            let out = -faces[f].inward();
+            let a = out.iamax();
+            match (a, out[a] > 0.0) {
+                (0, true) => "left",
+                (0, false) => "right",
+                (1, true) => "superior",
+                (1, false) => "inferior",
+                (_, true) => "anterior",
+                (_, false) => "posterior",
+            }
+        })
+        .collect()
+}
+
+/// The skin of every non-zero voxel of `body` (the recipe's skin meshing: twice the organ
+/// voxel, the largest component, at least [`ImportConfig::min_skin_ml`]).
+fn mesh_skin(id: &str, body: &LabelVolume, config: &ImportConfig) -> Result<Surface, AriError> {
+    let coarse = body.resample_isotropic(2.0 * config.voxel_m);
+    let ids: Vec<u16> = (1..=u16::MAX).collect();
+    let skin = mesh_structure(
+        &coarse,
+        &ids,
+        &Meshing {
+            sigma: config.sigma_skin_voxels,
+            iso: config.iso_skin,
+            min_component_ml: config.min_skin_ml,
+            min_total_ml: config.min_skin_ml,
+            largest_only: true,
+        },
+    )
+    .ok_or_else(|| AriError::EmptySkin {
+        subject: id.to_owned(),
+    })?;
+    check_skin(id, &skin)?;
+    Ok(skin)
+}
+
+/// Gives `subject` (imported from a segmentation without a body) the skin of its CT
+/// `ct_path` ([`ct_body`]: above [`ct_body::BODY_HU`], holes filled, the table opened away),
+/// meshed as a labelled body is, and the CT's box as the imaged box.
+pub fn ct_skin(
+    subject: &mut Subject,
+    ct_path: &Path,
+    config: &ImportConfig,
+) -> Result<(), AriError> {
+    let above = nifti::read_ct_above(ct_path, ct_body::BODY_HU)?;
+    let body = ct_body::body_mask(&above);
+    subject.skin = Some(mesh_skin(&subject.id, &body, config)?);
+    subject.imaged = body.faces();
+    subject
+        .notes
+        .retain(|n| !n.starts_with("skin: the label table does not label the whole body"));
+    subject.notes.push(format!(
+        "skin: the body of the CT (above {} HU, holes filled per slice, the table opened away)",
+        ct_body::BODY_HU
+    ));
+    Ok(())
 }
 
 /// Imports a subject from a folder of organ meshes named as in the HuBMAP library
@@ -221,6 +306,7 @@ pub fn mesh_subject(id: &str, dir: &Path) -> Result<Subject, AriError> {
         organs: BTreeMap::new(),
         bones: BTreeMap::new(),
         skin: None,
+        imaged: None,
         skeleton: PartialSkeleton::default(),
         notes: vec!["keypoints: the mesh library has no humeri or spine".into()],
     };
@@ -243,4 +329,70 @@ pub fn mesh_subject(id: &str, dir: &Path) -> Result<Subject, AriError> {
         }
     }
     Ok(s)
+}
+
+#[cfg(test)]
+mod tests {
+    use nalgebra::{Matrix3, Vector3};
+    use same_schemas::vocab::OrganKey;
+
+    use super::volume::Affine;
+    use super::*;
+
+    /// Synthetic: a 36 x 36 x 30 voxel volume (3 mm; `k` superior) with a kidney inside, a
+    /// liver block and an aortic column that both reach the top slice.
+    #[test]
+    fn organs_cut_off_by_the_field_of_view_are_left_out() {
+        let dims = [36, 36, 30];
+        let mut labels = vec![0u16; dims.iter().product()];
+        for k in 0..30 {
+            for j in 0..36 {
+                for i in 0..36 {
+                    let p = Vector3::new(i as f64, j as f64, k as f64);
+                    let l = &mut labels[i + 36 * (j + 36 * k)];
+                    if (p - Vector3::new(10.0, 10.0, 8.0)).norm() <= 5.0 {
+                        *l = 1; // kidney_left
+                    } else if (20..30).contains(&i) && (20..30).contains(&j) && k >= 18 {
+                        *l = 2; // liver, to the top slice
+                    } else if (p.xy() - nalgebra::Vector2::new(8.0, 28.0)).norm() <= 3.0 && k >= 10
+                    {
+                        *l = 3; // aorta, to the top slice
+                    }
+                }
+            }
+        }
+        let affine = Affine {
+            linear: Matrix3::from_columns(&[Vector3::x(), Vector3::z(), Vector3::y()]) * 0.003,
+            offset: Vector3::zeros(),
+        };
+        let volume = LabelVolume::new(dims, labels, affine).unwrap();
+        let table = LabelTable::parse(
+            "id\tname\tgroup\n1\tkidney_left\tleft_kidney\n2\tliver\tliver\n3\taorta\taorta\n",
+            TableKind::TotalSegmentator,
+        )
+        .unwrap();
+        assert_eq!(
+            truncated_faces(&volume, &table.organs[&OrganKey::new("liver").unwrap()]),
+            ["superior"]
+        );
+        let s = volume_subject("s", &volume, &table, &ImportConfig::default()).unwrap();
+        let keys: Vec<&str> = s.organs.keys().map(|k| k.as_str()).collect();
+        assert_eq!(keys, ["aorta", "kidney_left"]);
+        assert!(
+            s.notes
+                .iter()
+                .any(|n| n.starts_with("liver: cut off by the field of view")
+                    && n.contains("superior")),
+            "{:?}",
+            s.notes
+        );
+        let faces = s.imaged.expect("the imaged box");
+        assert_eq!(faces.len(), 6);
+        // The superior face lies half a voxel above the top slice's centres.
+        let top = faces
+            .iter()
+            .find(|f| f.inward().y < -0.5)
+            .expect("superior face");
+        assert!((top.point().y - 0.003 * 29.5).abs() < 1e-12);
+    }
 }

@@ -4,7 +4,8 @@
 //! qform quaternion (NIfTI-1 method 2), else the scaled grid of method 1. The NIfTI world is
 //! RAS+ in the unit of `xyzt_units` (millimetres when unset). It is converted to the cohort
 //! frame: metres, +x the subject's left, +y superior, +z anterior (`x = −R, y = S, z = A`).
-//! No orientation is ever assumed from the voxel order.
+//! No orientation is ever assumed from the voxel order. A CT volume (Hounsfield units) is read
+//! as the mask of its voxels above a threshold ([`read_ct_above`]), for the body of a CT.
 
 use std::path::Path;
 
@@ -61,6 +62,35 @@ fn metres_per_unit(path: &Path, h: &NiftiHeader) -> Result<f64, AriError> {
 
 /// Reads an integer label map (`.nii` or `.nii.gz`, any voxel offset and extensions).
 pub fn read_labels(path: &Path) -> Result<LabelVolume, AriError> {
+    let (h, dims, values) = read_integers(path)?;
+    if h.scl_slope != 0.0 && (h.scl_slope != 1.0 || h.scl_inter != 0.0) {
+        return Err(nifti_err(path, "scaled voxel values are not labels"));
+    }
+    let labels = values
+        .into_iter()
+        .map(|x| x.clamp(0, 65535) as u16)
+        .collect();
+    LabelVolume::new(dims, labels, cohort_affine(path, &h)?).map_err(|m| nifti_err(path, m))
+}
+
+/// Reads an integer CT volume in Hounsfield units (the header's `scl_slope`/`scl_inter`
+/// applied) as the mask of the voxels above `threshold_hu`: label 1 inside, 0 outside.
+pub fn read_ct_above(path: &Path, threshold_hu: f64) -> Result<LabelVolume, AriError> {
+    let (h, dims, values) = read_integers(path)?;
+    let (slope, inter) = if h.scl_slope == 0.0 {
+        (1.0, 0.0)
+    } else {
+        (f64::from(h.scl_slope), f64::from(h.scl_inter))
+    };
+    let mask = values
+        .into_iter()
+        .map(|v| u16::from(slope * f64::from(v) + inter > threshold_hu))
+        .collect();
+    LabelVolume::new(dims, mask, cohort_affine(path, &h)?).map_err(|m| nifti_err(path, m))
+}
+
+/// The header, dims and integer voxel values (`i` fastest) of a 3-d volume.
+fn read_integers(path: &Path) -> Result<(NiftiHeader, [usize; 3], Vec<i32>), AriError> {
     let obj = ReaderOptions::new()
         .read_file(path)
         .map_err(|e| nifti_err(path, e.to_string()))?;
@@ -73,35 +103,37 @@ pub fn read_labels(path: &Path) -> Result<LabelVolume, AriError> {
         ));
     }
     let dims = [dim[0], dim[1], dim[2]].map(usize::from);
-    if h.scl_slope != 0.0 && (h.scl_slope != 1.0 || h.scl_inter != 0.0) {
-        return Err(nifti_err(path, "scaled voxel values are not labels"));
-    }
     let volume = obj.into_volume();
     let datatype = h.data_type().map_err(|e| nifti_err(path, e.to_string()))?;
-    let labels: Vec<u16> = match datatype {
+    let values: Vec<i32> = match datatype {
         NiftiType::Uint8 => volume
             .into_nifti_typed_data::<u8>()
-            .map(|v| v.into_iter().map(u16::from).collect()),
-        NiftiType::Uint16 => volume.into_nifti_typed_data::<u16>(),
+            .map(|v| v.into_iter().map(i32::from).collect()),
+        NiftiType::Uint16 => volume
+            .into_nifti_typed_data::<u16>()
+            .map(|v| v.into_iter().map(i32::from).collect()),
         NiftiType::Int16 => volume
             .into_nifti_typed_data::<i16>()
-            .map(|v| v.into_iter().map(|x| x.max(0) as u16).collect()),
-        NiftiType::Int32 => volume
-            .into_nifti_typed_data::<i32>()
-            .map(|v| v.into_iter().map(|x| x.clamp(0, 65535) as u16).collect()),
+            .map(|v| v.into_iter().map(i32::from).collect()),
+        NiftiType::Int32 => volume.into_nifti_typed_data::<i32>(),
         other => {
             return Err(nifti_err(
                 path,
-                format!("voxel type {other:?} is not a label type"),
+                format!("voxel type {other:?} is not an integer type"),
             ));
         }
     }
     .map_err(|e| nifti_err(path, e.to_string()))?;
-    if labels.len() != dims.iter().product::<usize>() {
+    if values.len() != dims.iter().product::<usize>() {
         return Err(nifti_err(path, "voxel count does not match dim"));
     }
-    let (m, t) = voxel_to_ras(&h);
-    let unit = metres_per_unit(path, &h)?;
+    Ok((h, dims, values))
+}
+
+/// The header's voxel-to-cohort-frame affine (metres, body axes).
+fn cohort_affine(path: &Path, h: &NiftiHeader) -> Result<Affine, AriError> {
+    let (m, t) = voxel_to_ras(h);
+    let unit = metres_per_unit(path, h)?;
     let to_body = ras_to_body();
     let affine = Affine {
         linear: to_body * m * unit,
@@ -110,7 +142,7 @@ pub fn read_labels(path: &Path) -> Result<LabelVolume, AriError> {
     if affine.linear.determinant().abs() < 1e-15 {
         return Err(nifti_err(path, "singular voxel-to-world affine"));
     }
-    LabelVolume::new(dims, labels, affine).map_err(|m| nifti_err(path, m))
+    Ok(affine)
 }
 
 #[cfg(test)]

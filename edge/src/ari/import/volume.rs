@@ -3,6 +3,8 @@
 
 use nalgebra::{Matrix3, Point3, Vector3};
 
+use crate::body::fit::CutPlane;
+
 /// A voxel-index to cohort-frame map, metres: `p = linear · (i, j, k) + offset`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Affine {
@@ -51,6 +53,54 @@ impl LabelVolume {
 
     pub fn label(&self, i: usize, j: usize, k: usize) -> u16 {
         self.labels[i + self.dims[0] * (j + self.dims[1] * k)]
+    }
+
+    /// The labels, `i` fastest.
+    pub fn labels(&self) -> &[u16] {
+        &self.labels
+    }
+
+    /// The six outer faces of the voxel grid (half a voxel beyond the edge voxels' centres),
+    /// each inside towards the volume, in the cohort frame: the box the volume images.
+    /// `None` for a singular affine.
+    pub fn faces(&self) -> Option<Vec<CutPlane>> {
+        let inverse = self.affine.linear.try_inverse()?;
+        let mut faces = Vec::with_capacity(6);
+        for a in 0..3 {
+            // The gradient of the voxel coordinate `a` in the cohort frame.
+            let gradient: Vector3<f64> = inverse.row(a).transpose();
+            for (at, inward) in [(-0.5, gradient), (self.dims[a] as f64 - 0.5, -gradient)] {
+                let mut ijk = Vector3::zeros();
+                ijk[a] = at;
+                faces.push(CutPlane::new(self.affine.apply(&ijk), inward).ok()?);
+            }
+        }
+        Some(faces)
+    }
+
+    /// The faces of [`faces`](Self::faces) (by index) on whose edge slice some voxel has a
+    /// label in `ids` (sorted): the structure is cut off there.
+    pub fn border_faces(&self, ids: &[u16]) -> Vec<usize> {
+        let [nx, ny, nz] = self.dims;
+        let on = |a: usize, n: usize| -> bool {
+            let (ri, rj, rk) = match a {
+                0 => (n..=n, 0..=ny - 1, 0..=nz - 1),
+                1 => (0..=nx - 1, n..=n, 0..=nz - 1),
+                _ => (0..=nx - 1, 0..=ny - 1, n..=n),
+            };
+            rk.clone().any(|k| {
+                rj.clone().any(|j| {
+                    ri.clone()
+                        .any(|i| ids.binary_search(&self.label(i, j, k)).is_ok())
+                })
+            })
+        };
+        (0..3)
+            .flat_map(|a| [(a, 0), (a, self.dims[a] - 1)])
+            .enumerate()
+            .filter(|&(_, (a, n))| on(a, n))
+            .map(|(f, _)| f)
+            .collect()
     }
 
     /// Voxel volume, mL.

@@ -80,6 +80,30 @@ pub fn load_meshes(id: &str, dir: &Path) -> Result<Subject, EvalError> {
     Ok(subject)
 }
 
+/// A real subject from a segmentation that labels organs only and the CT it segments (the
+/// TotalSegmentator example), its skin taken from the CT ([`import::ct_skin`]) and its
+/// conditioning skeleton fitted to that partial field of view: a training-only subject of
+/// the evaluations. Its skeleton outside the field of view (above T11 for the example) is
+/// extrapolated by the body model, so scoring on it would measure the body fit, not the
+/// prior; and a partial skin is no body for probe contacts.
+pub fn load_segmented_ct(
+    id: &str,
+    volume: &Path,
+    labels: &Path,
+    kind: TableKind,
+    ct: &Path,
+) -> Result<Subject, EvalError> {
+    let config = ImportConfig::default();
+    let mut subject = import::nifti_subject(id, volume, labels, kind, &config)?;
+    import::ct_skin(&mut subject, ct, &config)?;
+    let model = BodyModel::committed().map_err(|e| EvalError::Subject {
+        subject: id.to_owned(),
+        message: format!("the body model: {e}"),
+    })?;
+    rig::condition_on_rig(&mut subject, &model)?;
+    Ok(subject)
+}
+
 /// The ICRP AM and AF phantoms of `data/anatomy/icrp110`.
 pub fn load_icrp(dir: &Path) -> Result<Vec<RealSubject>, EvalError> {
     ["AM", "AF"]

@@ -34,6 +34,9 @@ pub enum FitError {
     /// The observation breaks the schema's rules or cannot be converted.
     #[error("observation: {0}")]
     Observation(String),
+    /// A field of view is empty, not finite, or cannot start a fit.
+    #[error("field of view: {0}")]
+    FieldOfView(String),
     /// The options are inconsistent.
     #[error("fit options: {0}")]
     Options(String),

@@ -24,9 +24,13 @@
 //! earlier start). One surface round is not enough to choose: front and back differ only
 //! after the limbs have moved. A standing CT skin and a supine skin seen from above fit alike,
 //! at four times the cost of one fit. The initial translation aligns the
-//! bounding-box centres.
+//! bounding-box centres. A skin cut to a partial field of view (a CT slab,
+//! [`FitOptions::field_of_view`]) starts instead from the given orientation with the model's
+//! mid-hip on an anchor, and its caps and the model outside it leave the surface terms
+//! ([`field_of_view`]).
 
 mod error;
+pub mod field_of_view;
 mod fitted;
 pub mod landmarks;
 mod lm;
@@ -38,6 +42,7 @@ use nalgebra::{DVector, Matrix3, Point3, Rotation3, UnitQuaternion, Vector3};
 use same_schemas::{FitQuality, Keypoint3d, MacroParameters};
 
 pub use error::FitError;
+pub use field_of_view::{CutPlane, FieldOfView};
 pub use fitted::FittedBody;
 pub use landmarks::{Landmarks, ModelPoint, default_macros};
 pub use observation::{ObservedInputs, fit_observation};
@@ -113,6 +118,11 @@ pub struct FitOptions {
     /// Free the soft-tissue offset `δ` (see `params`) in the surface stage: bodies heavier
     /// or leaner than the macros reach. Its prior is `λ_β (δ / 20 mm)²`.
     pub inflation: bool,
+    /// The partial field of view the observed skin was cut to (a CT slab), or `None` for a
+    /// whole body: cap vertices leave `E_s2m`, model vertices outside it leave `E_m2s`, and
+    /// a fit without keypoints starts from [`InitialOrientation::Given`] with the model's
+    /// mid-hip at [`FieldOfView::mid_hip`] ([`field_of_view`]).
+    pub field_of_view: Option<FieldOfView>,
 }
 
 impl Default for FitOptions {
@@ -139,6 +149,7 @@ impl Default for FitOptions {
             surface_iterations: 5,
             camera_centre: None,
             inflation: true,
+            field_of_view: None,
         }
     }
 }
@@ -205,18 +216,44 @@ pub fn fit<'m>(
                 needed: options.min_keypoints,
             });
         };
-        let rotations = match options.initial_orientation {
-            InitialOrientation::Given(r) => vec![r],
-            // A flat or collinear skin has no principal frame: start upright.
-            InitialOrientation::PrincipalAxes => principal_alignments(rest.skin(), s.vertices())
-                .unwrap_or_else(|| vec![UnitQuaternion::identity()]),
-        };
-        let model_centre = box_centre(rest.skin());
-        let skin_centre = box_centre(s.vertices());
-        rotations
-            .into_iter()
-            .map(|r| (r, skin_centre.coords - r * model_centre.coords))
-            .collect()
+        match &options.field_of_view {
+            // A partial field of view: the given orientation, the model's mid-hip on the
+            // anchor (see `field_of_view`).
+            Some(fov) => {
+                let InitialOrientation::Given(r) = options.initial_orientation else {
+                    return Err(FitError::FieldOfView(
+                        "a partial field of view has no principal axes of the body: give \
+                         the initial orientation"
+                            .into(),
+                    ));
+                };
+                let heads = ["upperleg01.L", "upperleg01.R"].map(|name| {
+                    model
+                        .joint_index(name)
+                        .map(|j| rest.rest_joints()[j].head)
+                        .ok_or_else(|| FitError::Options(format!("no joint `{name}`")))
+                });
+                let [left, right] = heads;
+                let model_mid_hip = nalgebra::center(&left?, &right?);
+                vec![(r, fov.mid_hip().coords - r * model_mid_hip.coords)]
+            }
+            None => {
+                let rotations = match options.initial_orientation {
+                    InitialOrientation::Given(r) => vec![r],
+                    // A flat or collinear skin has no principal frame: start upright.
+                    InitialOrientation::PrincipalAxes => {
+                        principal_alignments(rest.skin(), s.vertices())
+                            .unwrap_or_else(|| vec![UnitQuaternion::identity()])
+                    }
+                };
+                let model_centre = box_centre(rest.skin());
+                let skin_centre = box_centre(s.vertices());
+                rotations
+                    .into_iter()
+                    .map(|r| (r, skin_centre.coords - r * model_centre.coords))
+                    .collect()
+            }
+        }
     } else {
         let heads: Vec<Point3<f64>> = rest.rest_joints().iter().map(|j| j.head).collect();
         let model_points: Vec<Point3<f64>> = terms
@@ -405,14 +442,33 @@ fn observed_skin<'s>(
             needed: 3,
         });
     }
-    let stride = n.div_ceil(options.skin_samples).max(1);
     let parry = skin
         .to_parry()
         .map_err(|e| FitError::Options(format!("the observed skin cannot be queried: {e}")))?;
+    let samples = match &options.field_of_view {
+        None => {
+            let stride = n.div_ceil(options.skin_samples).max(1);
+            (0..n as u32).step_by(stride).collect()
+        }
+        // The caps are not skin: sample the observed vertices off them.
+        Some(fov) => {
+            let interior: Vec<u32> = (0..n as u32)
+                .filter(|&v| fov.interior(&skin.vertices()[v as usize]))
+                .collect();
+            if interior.len() < 3 {
+                return Err(FitError::FieldOfView(format!(
+                    "{} of the {n} observed skin vertices lie off the caps, the fit needs 3",
+                    interior.len()
+                )));
+            }
+            let stride = interior.len().div_ceil(options.skin_samples).max(1);
+            interior.into_iter().step_by(stride).collect()
+        }
+    };
     Ok(ObservedSkin {
         mesh: skin,
         parry,
-        samples: (0..n as u32).step_by(stride).collect(),
+        samples,
     })
 }
 

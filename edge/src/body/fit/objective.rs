@@ -12,7 +12,10 @@
 //!   `ρ(n_k · (p_k − o_k))`, `p_k` the closest point on the posed model skin, kept as fixed
 //!   barycentric coordinates of its model triangle, `n_k` that triangle's normal.
 //!
-//! Correspondences farther than [`FitOptions::max_correspondence_m`] are dropped.
+//! Correspondences farther than [`FitOptions::max_correspondence_m`] are dropped. Under a
+//! [`FitOptions::field_of_view`], `E_m2s` keeps only the model vertices inside it whose
+//! closest observed point is off its caps, and `E_s2m` samples only observed vertices off
+//! the caps ([`field_of_view`](super::field_of_view)).
 
 use nalgebra::{DVector, Point3, Vector3};
 use parry3d::query::PointQueryWithLocation;
@@ -284,12 +287,20 @@ impl<'m, 's> Objective<'m, 's> {
         let mut count = 0usize;
         // Model to scan.
         let mut m2s = Vec::new();
+        let fov = self.options.field_of_view.as_ref();
         for &v in &self.model_samples {
             let p = posed.skin()[v as usize];
+            // A partial field of view: only model vertices inside it, off its caps.
+            if fov.is_some_and(|f| !f.interior(&p)) {
+                continue;
+            }
             let (proj, (tri, _)) = skin
                 .parry
                 .project_local_point_and_get_location(convert::point_to_parry(&p), false);
             let target = convert::point_from_parry(proj.point);
+            if fov.is_some_and(|f| !f.interior(&target)) {
+                continue;
+            }
             let d = (p - target).norm();
             sq += d * d;
             count += 1;

@@ -338,3 +338,152 @@ fn hubmap_male_skin_without_keypoints() {
     );
     assert!(q.skin_rmse_m.is_some_and(|r| r < 0.03), "{q:?}");
 }
+
+/// A synthetic body (macros and placement of its own) cut to an abdominal slab, from 10 cm
+/// below the hips to 32 cm above them (an abdominal CT's field of view), closed by flat caps.
+struct SlabSubject {
+    skin: mesh_io::TriMesh,
+    truth_heads: Vec<Point3<f64>>,
+    lo: f64,
+    hi: f64,
+    /// Where the femoral heads would be: 15 mm below and 35 mm in front of the rig's
+    /// mid-hip (the offsets measured on the ICRP phantoms, docs/cohort.md).
+    femoral_mid: Point3<f64>,
+}
+
+fn slab_subject(model: &BodyModel) -> SlabSubject {
+    let macros = MacroParameters {
+        gender: 0.7,
+        age: 0.5,
+        muscle: 0.55,
+        weight: 0.6,
+        height: 0.6,
+        proportions: 0.5,
+    };
+    let shaped = model.shape(&macros).unwrap();
+    let placement =
+        JointTransform::rigid(UnitQuaternion::identity(), Vector3::new(0.05, -0.2, 0.1)).unwrap();
+    let posed = shaped
+        .pose(&Pose::rest(model.joint_count(), placement))
+        .unwrap();
+    let truth_heads: Vec<Point3<f64>> = posed
+        .joint_transforms()
+        .iter()
+        .map(|g| Point3::from(*g.translation()))
+        .collect();
+    let hip = |n: &str| truth_heads[model.joint_index(n).unwrap()];
+    let mid = nalgebra::center(&hip("upperleg01.L"), &hip("upperleg01.R"));
+    let (lo, hi) = (mid.y - 0.10, mid.y + 0.32);
+    let (vertices, triangles) =
+        field_of_view::test_support::slab_skin(posed.skin(), model.skin_triangles(), lo, hi, 0.03);
+    SlabSubject {
+        skin: mesh_io::TriMesh::new("synthetic slab skin", &vertices, &triangles).unwrap(),
+        truth_heads,
+        lo,
+        hi,
+        femoral_mid: mid + Vector3::new(0.0, -0.015, 0.035),
+    }
+}
+
+fn slab_options(s: &SlabSubject) -> FitOptions {
+    FitOptions {
+        initial_orientation: InitialOrientation::Given(UnitQuaternion::identity()),
+        field_of_view: Some(
+            FieldOfView::slab(Vector3::y(), s.lo, s.hi, 0.01, s.femoral_mid).unwrap(),
+        ),
+        ..quick_options()
+    }
+}
+
+#[test]
+fn the_cap_filter_drops_the_caps_and_keeps_the_skin() {
+    let model = model();
+    let s = slab_subject(&model);
+    let options = slab_options(&s);
+    let fov = options.field_of_view.clone().unwrap();
+    let on_caps = |samples: &[u32]| {
+        samples
+            .iter()
+            .filter(|&&v| !fov.interior(&s.skin.vertices()[v as usize]))
+            .count()
+    };
+    let whole = observed_skin(&s.skin, &quick_options()).unwrap();
+    assert!(
+        on_caps(&whole.samples) > 0,
+        "the caps are sampled without a field of view"
+    );
+    let cut = observed_skin(&s.skin, &options).unwrap();
+    assert_eq!(on_caps(&cut.samples), 0);
+    assert!(
+        cut.samples.len() > options.skin_samples / 2,
+        "{}",
+        cut.samples.len()
+    );
+    // The cap centres (on the planes) are gone; skin 2 cm inside the slab stays.
+    let deep = cut
+        .samples
+        .iter()
+        .filter(|&&v| fov.depth(&s.skin.vertices()[v as usize]) > 0.02)
+        .count();
+    assert!(
+        deep > cut.samples.len() * 9 / 10,
+        "{deep} of {}",
+        cut.samples.len()
+    );
+}
+
+#[test]
+fn a_field_of_view_fit_recovers_the_joints_inside_an_abdominal_slab() {
+    let model = model();
+    let s = slab_subject(&model);
+    let options = slab_options(&s);
+    let fitted = fit_skin(&model, &s.skin, &options).unwrap();
+    let heads = fitted.joint_heads().unwrap();
+    let mut inside = Vec::new();
+    let mut outside = Vec::new();
+    for name in TRUNK_JOINTS {
+        let j = model.joint_index(name).unwrap();
+        let truth = s.truth_heads[j];
+        let d = (heads[j] - truth).norm();
+        if truth.y > s.lo + 0.02 && truth.y < s.hi - 0.02 {
+            inside.push((name, d));
+        } else {
+            outside.push((name, d));
+        }
+    }
+    let q = fitted.quality();
+    eprintln!(
+        "synthetic abdominal slab ({:.2}-{:.2} m): joints inside {:?} mm; outside \
+         (extrapolated) {:?} mm; macros {:?}; skin rmse {:?} m",
+        s.lo,
+        s.hi,
+        inside
+            .iter()
+            .map(|(n, d)| (*n, (d * 1e3).round()))
+            .collect::<Vec<_>>(),
+        outside
+            .iter()
+            .map(|(n, d)| (*n, (d * 1e3).round()))
+            .collect::<Vec<_>>(),
+        fitted.macros(),
+        q.skin_rmse_m
+    );
+    assert!(inside.len() >= 4, "{inside:?}");
+    for (name, d) in &inside {
+        assert!(*d < 0.02, "{name}: {d} m from the truth");
+    }
+    assert!(q.skin_rmse_m.is_some_and(|r| r < 0.005), "{q:?}");
+    // Deterministic.
+    let again = fit_skin(&model, &s.skin, &options).unwrap();
+    assert_eq!(fitted.macros(), again.macros());
+    assert_eq!(fitted.pose(), again.pose());
+    // Principal axes of a slab are no start: the orientation must be given.
+    let unoriented = FitOptions {
+        initial_orientation: InitialOrientation::PrincipalAxes,
+        ..options
+    };
+    assert!(matches!(
+        fit_skin(&model, &s.skin, &unoriented),
+        Err(FitError::FieldOfView(_))
+    ));
+}
