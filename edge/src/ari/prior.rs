@@ -41,7 +41,7 @@ use super::decompose::{
 };
 use super::error::AriError;
 use super::features::{FEATURE_DIM, JOINTS_PER_ORGAN, JointSubset};
-use super::regress::{LinearModel, LinearModelRows, Method};
+use super::regress::{LinearModel, LinearModelRows, Method, Pooling};
 use super::skeleton::{Joint, Skeleton};
 use super::template::library::{TEMPLATES_FILE, TemplateLibrary};
 use super::template::{Ellipsoid, LANDMARKS, Template};
@@ -66,6 +66,8 @@ pub struct TrainConfig {
     /// The organs to train, in output order.
     pub organs: Vec<OrganKey>,
     pub method: Method,
+    /// How a real subject's synthetic copies enter the regression.
+    pub pooling: Pooling,
     /// Recorded in the asset (the seed of the virtual population, if any).
     pub seed: Option<u64>,
     /// Recorded in the asset.
@@ -352,6 +354,9 @@ pub struct PriorAsset {
     pub whitelist: Vec<Joint>,
     pub features: FeatureConfig,
     pub method: Method,
+    /// [`Pooling::Pooled`] for assets written before it was recorded.
+    #[serde(default)]
+    pub pooling: Pooling,
     pub seed: Option<u64>,
     pub reference: ReferenceAcs,
     /// The template library the organs' templates come from (format version 3 on).
@@ -691,6 +696,7 @@ fn fit_structure(
     registration: &StructureRegistration,
     reference_skeleton: &Skeleton,
     method: Method,
+    pooling: Pooling,
 ) -> Result<StructureFit, AriError> {
     let context = in_context(&registration.name);
     let template = registration.template_points();
@@ -705,8 +711,9 @@ fn fit_structure(
     }
     let dc: Vec<Vector3<f64>> = d.iter().map(|d| d.delta_c).collect();
     let ls: Vec<Vector3<f64>> = d.iter().map(|d| d.log_scale).collect();
-    let position = LinearModel::fit(&x, &dc, method).map_err(&context)?;
-    let scale = LinearModel::fit(&x, &ls, method).map_err(&context)?;
+    let groups: Vec<&str> = kept.iter().map(|s| s.real_subject.as_str()).collect();
+    let position = LinearModel::fit(&x, &dc, &groups, method, pooling).map_err(&context)?;
+    let scale = LinearModel::fit(&x, &ls, &groups, method, pooling).map_err(&context)?;
     let residual = |m: &LinearModel, y: &[Vector3<f64>]| -> Vec<Vector3<f64>> {
         x.iter().zip(y).map(|(xi, yi)| yi - m.predict(xi)).collect()
     };
@@ -916,9 +923,10 @@ fn fit_organ(
     registration: &OrganRegistration,
     reference_skeleton: &Skeleton,
     method: Method,
+    pooling: Pooling,
 ) -> Result<OrganPrior, AriError> {
     let structure = &registration.structure;
-    let fit = fit_structure(structure, reference_skeleton, method)?;
+    let fit = fit_structure(structure, reference_skeleton, method, pooling)?;
     let kept = structure.kept();
     let mean_shape = ShapeField::mean(kept.iter().filter_map(|s| s.shape.as_ref()));
     let template = structure.template_points();
@@ -1080,7 +1088,7 @@ pub fn fit(registrations: &Registrations, config: &TrainConfig) -> Result<PriorA
     let organs = registrations
         .organs
         .iter()
-        .map(|o| fit_organ(o, &reference_skeleton, config.method))
+        .map(|o| fit_organ(o, &reference_skeleton, config.method, config.pooling))
         .collect::<Result<Vec<_>, _>>()?;
     let bones = registrations
         .bones
@@ -1091,7 +1099,12 @@ pub fn fit(registrations: &Registrations, config: &TrainConfig) -> Result<PriorA
                 shell: b.shell.clone(),
                 template_vertices: b.structure.template_vertices.clone(),
                 template_triangles: b.structure.template_triangles.clone(),
-                fit: fit_structure(&b.structure, &reference_skeleton, config.method)?,
+                fit: fit_structure(
+                    &b.structure,
+                    &reference_skeleton,
+                    config.method,
+                    config.pooling,
+                )?,
             })
         })
         .collect::<Result<Vec<_>, AriError>>()?;
@@ -1121,6 +1134,7 @@ pub fn fit(registrations: &Registrations, config: &TrainConfig) -> Result<PriorA
         whitelist: Joint::ALL.to_vec(),
         features: FeatureConfig::current(),
         method: config.method,
+        pooling: config.pooling,
         seed: config.seed,
         reference: ReferenceAcs {
             subject: registrations.reference.clone(),

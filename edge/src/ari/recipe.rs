@@ -8,7 +8,8 @@
 //!   seed [`POPULATION_SEED`].
 //! * Regression: ridge with [`RIDGE_LAMBDA`]. OLS on the near-collinear features of a
 //!   two-subject population extrapolates wildly on a body-model rig; a small penalty keeps
-//!   the regressors bounded.
+//!   the regressors bounded. Pooling by [`pooling`]: within-subject while the cohort has no
+//!   more real subjects than `φ` has features, pooled (the paper's) beyond.
 //! * Reference: the first subject of the cohort with a complete skeleton (ICRP AM for the
 //!   shipped phantoms).
 
@@ -17,8 +18,9 @@ use same_schemas::vocab::{LabelSource, OrganKey, organ_for_label};
 use super::bones::{BONE_GROUPS, BoneGroup};
 use super::cohort::{Subject, virtual_population};
 use super::error::AriError;
+use super::features::FEATURE_DIM;
 use super::prior::TrainConfig;
-use super::regress::Method;
+use super::regress::{Method, Pooling};
 
 /// The seed of the virtual population.
 pub const POPULATION_SEED: u64 = 20_240_110;
@@ -26,6 +28,35 @@ pub const POPULATION_SEED: u64 = 20_240_110;
 pub const VIRTUAL_PER_SUBJECT: usize = 24;
 /// The ridge penalty (on `‖W‖_F²`, features in metres).
 pub const RIDGE_LAMBDA: f64 = 1e-3;
+/// The pooling of a training set behind which stand `real_subjects` real subjects.
+///
+/// `G` real subjects are `G` anatomies, however many synthetic copies they have. The
+/// between-subject part of a pooled fit is a regression of `G` points on the
+/// [`FEATURE_DIM`]-dimensional `φ`: with `G ≤ FEATURE_DIM` it interpolates the differences
+/// between those anatomies and extrapolates them to a new skeleton (on the shipped cohort's
+/// leave-one-out it placed the pancreas 70 mm off, `docs/results/ari.md`). So up to
+/// `FEATURE_DIM` real subjects the slope is learned within subjects only
+/// ([`Pooling::WithinSubject`]); beyond, the paper's pooled regression.
+pub fn pooling(real_subjects: usize) -> Pooling {
+    if real_subjects <= FEATURE_DIM {
+        Pooling::WithinSubject
+    } else {
+        Pooling::Pooled
+    }
+}
+
+/// The number of distinct real subjects behind `subjects` (a virtual subject counts as the
+/// real subject it was made from) that have a complete skeleton.
+pub fn real_subjects(subjects: &[Subject]) -> usize {
+    let mut ids: Vec<&str> = subjects
+        .iter()
+        .filter(|s| s.skeleton.complete().is_ok())
+        .map(|s| s.real_id())
+        .collect();
+    ids.sort_unstable();
+    ids.dedup();
+    ids.len()
+}
 /// The paper's 11 ARI structures, as `paper` labels of `schemas/data/label_map.tsv`.
 pub const PAPER_ORGANS: [&str; 11] = [
     "aorta",
@@ -134,6 +165,7 @@ pub fn config(
             reference: reference.to_owned(),
             organs,
             method,
+            pooling: pooling(real_subjects(subjects)),
             seed,
             sources,
             bones,

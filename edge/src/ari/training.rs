@@ -290,6 +290,7 @@ pub fn train_cohort(
             .map(|o| o.organ)
             .collect(),
         method: options.method,
+        pooling: recipe::pooling(registration.usable_real_subjects.len()),
         seed: Some(options.seed),
         sources,
         bones: Vec::new(),

@@ -19,6 +19,7 @@ pub mod virtual_population;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use nalgebra::Point3;
 use same_schemas::vocab::OrganKey;
@@ -29,10 +30,14 @@ use super::import::{self, ImportConfig, labels::TableKind};
 use super::skeleton::PartialSkeleton;
 
 /// A triangle surface in the cohort frame, metres; at least one triangle, indices in range.
+///
+/// The triangles are shared: a surface mapped to another subject ([`Surface::map`], the
+/// virtual population) keeps its connectivity without copying it, which halves the memory of
+/// a population of full-resolution skins and bones.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Surface {
     vertices: Vec<Point3<f64>>,
-    triangles: Vec<[u32; 3]>,
+    triangles: Arc<[[u32; 3]]>,
 }
 
 impl Surface {
@@ -54,7 +59,7 @@ impl Surface {
         }
         Ok(Surface {
             vertices,
-            triangles,
+            triangles: triangles.into(),
         })
     }
 
@@ -80,7 +85,7 @@ impl Surface {
     pub fn map(&self, f: impl Fn(&Point3<f64>) -> Point3<f64>) -> Surface {
         Surface {
             vertices: self.vertices.iter().map(f).collect(),
-            triangles: self.triangles.clone(),
+            triangles: Arc::clone(&self.triangles),
         }
     }
 
@@ -93,7 +98,7 @@ impl Surface {
                 .iter()
                 .map(|p| [p.x as f32, p.y as f32, p.z as f32])
                 .collect(),
-            triangles: self.triangles.clone(),
+            triangles: self.triangles.to_vec(),
             normals: None,
         }
     }

@@ -7,7 +7,10 @@
 //! descriptors `y = [Δc; ℓ]` (ACS axes, metres; log-scales) are conditioned on:
 //!
 //! * **SAMe**: `Δĉ = f_pos(φ)`, `ℓ̂ = f_scale(φ)` on the organ's own joint subset
-//!   ([`Prior::instantiate_organ`]).
+//!   ([`Prior::instantiate_organ`]), with the recipe's pooling
+//!   ([`crate::ari::recipe::pooling`]).
+//! * **SAMe, pooled regression** (an ablation, when the recipe's pooling is within-subject):
+//!   the same prior with the paper's pooled regression, every sample counting alike.
 //! * **Template mean** (no personalization): `y` = the training mean of `y`.
 //! * **PCA subspace** (a generic statistical organ-shape model without subject-specific
 //!   anchoring): a point-distribution model of the organ surface (each template vertex's
@@ -25,7 +28,8 @@
 //!   subject's body warp without its own shift and scale draw: the conditional mean of the
 //!   generator given the skeleton, the floor no skeleton-conditioned prior can beat.
 //!
-//! The ridge penalty is the recipe's ([`crate::ari::recipe::RIDGE_LAMBDA`]) for all.
+//! The ridge penalty and the pooling are the recipe's ([`crate::ari::recipe::RIDGE_LAMBDA`],
+//! [`crate::ari::recipe::pooling`]) for all the regressions.
 
 use std::collections::BTreeMap;
 
@@ -36,7 +40,7 @@ use crate::ari::cohort::{Subject, Surface};
 use crate::ari::decompose::correspondences;
 use crate::ari::error::AriError;
 use crate::ari::prior::{Registrations, SampleRegistration};
-use crate::ari::regress::DynLinearModel;
+use crate::ari::regress::{DynLinearModel, Method as Regression, Pooling};
 use crate::ari::skeleton::Skeleton;
 use crate::ari::template::{LANDMARKS, Template};
 use crate::ari::{Options, Prior};
@@ -50,6 +54,8 @@ pub const SLAB_HALF_M: f64 = 0.005;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum Method {
     Same,
+    /// SAMe's prior refitted with [`Pooling::Pooled`] (an ablation).
+    SamePooled,
     TemplateMean,
     PcaSubspace,
     BodyShapeOnly,
@@ -71,6 +77,7 @@ impl Method {
     pub fn label(self) -> &'static str {
         match self {
             Method::Same => "SAMe",
+            Method::SamePooled => "SAMe, pooled regression (paper's)",
             Method::TemplateMean => "Template mean",
             Method::PcaSubspace => "PCA subspace",
             Method::BodyShapeOnly => "Global body-shape-only",
@@ -181,7 +188,9 @@ impl Baselines {
         subjects: &BTreeMap<&str, &Subject>,
         observations: &BTreeMap<&str, Observation>,
         lambda: f64,
+        pooling: Pooling,
     ) -> Result<Self, AriError> {
+        let ridge = Regression::Ridge { lambda };
         let mut organs = Vec::new();
         for o in &registrations.organs {
             let context = |message: String| AriError::Training {
@@ -198,6 +207,10 @@ impl Baselines {
             let mut y = Vec::new();
             let (mut none, mut habitus, mut torso) = (Vec::new(), Vec::new(), Vec::new());
             let mut pdm_sum = vec![Vector3::zeros(); template.len()];
+            let groups: Vec<&str> = kept.iter().map(|s| s.real_subject.as_str()).collect();
+            let fit = |x: &[DVector<f64>], y: &[DVector<f64>]| {
+                DynLinearModel::fit_with(x, y, &groups, ridge, pooling)
+            };
             for s in &kept {
                 let (Some(subject), Some(obs)) = (
                     subjects.get(s.subject.as_str()),
@@ -223,9 +236,9 @@ impl Baselines {
             let n = kept.len().max(1) as f64;
             organs.push(OrganBaselines {
                 organ: o.organ,
-                mean: DynLinearModel::fit(&none, &y, lambda)?,
-                body_shape: DynLinearModel::fit(&habitus, &y, lambda)?,
-                skin: DynLinearModel::fit(&torso, &y, lambda)?,
+                mean: fit(&none, &y)?,
+                body_shape: fit(&habitus, &y)?,
+                skin: fit(&torso, &y)?,
                 pdm_mean: pdm_sum.iter().map(|s| Point3::from(s / n)).collect(),
             });
         }
@@ -233,7 +246,8 @@ impl Baselines {
     }
 
     /// `method`'s prediction of `organ` for a subject (not [`Method::Oracle`], which needs
-    /// the generator: see [`oracle`]). `None` when the fold has no such organ.
+    /// the generator: see [`oracle`]). `None` when the fold has no such organ. `prior` is
+    /// the prior of [`Method::Same`] or, for [`Method::SamePooled`], its pooled refit.
     pub fn predict(
         &self,
         prior: &Prior,
@@ -247,7 +261,9 @@ impl Baselines {
         let options = Options { meshes: true };
         let skeleton = &obs.skeleton;
         let state = match method {
-            Method::Same => prior.instantiate_organ(skeleton, organ, options)?,
+            Method::Same | Method::SamePooled => {
+                prior.instantiate_organ(skeleton, organ, options)?
+            }
             Method::TemplateMean | Method::BodyShapeOnly | Method::SkinOnly => {
                 let y = match method {
                     Method::TemplateMean => b.mean.predict(&DVector::zeros(0)),

@@ -2,9 +2,9 @@
 //! Table "Organ-wise ARI results") on subjects whose internal anatomy is known.
 //!
 //! # Protocol (fixed before any result was seen)
-//! * **Subjects.** The real subjects with a complete skeleton and a skin (the ICRP AM and AF
-//!   phantoms of the shipped data; the TotalSegmentator example and the HuBMAP library
-//!   lack shoulders, so no prior can be instantiated on them).
+//! * **Subjects.** The real subjects with a labelled volume, a complete skeleton and a skin
+//!   are scored (the ICRP AM and AF phantoms of the shipped data). Training-only subjects
+//!   (the HuBMAP male: meshes, no labelled volume) train every fold and are never scored.
 //! * **(a) Leave one real subject out.** For each real subject `h`, a prior is trained with
 //!   the committed recipe ([`crate::ari::recipe`]) on every other real subject and its
 //!   virtual subjects; neither `h` nor any virtual subject made from it is trained on, and
@@ -13,10 +13,13 @@
 //! * **(b) Held-out virtual split (synthetic).** A prior trained on every real subject and
 //!   the first [`Protocol::virtual_training`] virtual subjects of each scores the other
 //!   virtual subjects, with the [generator oracle](baselines::oracle) as the floor.
-//! * **Input.** Each method sees the subject's true whitelist joints (from its bone labels)
-//!   and its skin; no body-fit noise.
+//! * **Input.** Each method sees the subject's conditioning skeleton (the rig of the body
+//!   model fitted to its skin, [`crate::ari::cohort::rig`], as at run time) and its skin; no
+//!   further noise.
 //! * **Methods.** SAMe and the four baselines of [`baselines`]; each fold fits them on the
-//!   samples its prior keeps.
+//!   samples its prior keeps, with the recipe's ridge penalty and pooling
+//!   ([`recipe::pooling`]). When that pooling is not the paper's pooled regression, SAMe is
+//!   also scored refitted pooled ([`Method::SamePooled`], an ablation).
 //! * **Metrics.** [`metrics`]: centroid error, per-axis error, scale error, support IoU per
 //!   case-organ pair, averaged with equal weight per pair; liver target-in-organ inclusion
 //!   at [`Protocol::inclusion_tolerance_m`] over the liver's targets (centroid and its 3
@@ -36,8 +39,9 @@ use self::metrics::{OrganScore, TrueOrgan};
 use crate::ari::Prior;
 use crate::ari::cohort::Subject;
 use crate::ari::cohort::virtual_population::Warp;
-use crate::ari::prior::{self, sha256_hex};
+use crate::ari::prior::{self, TrainConfig, sha256_hex};
 use crate::ari::recipe;
+use crate::ari::regress::Pooling;
 use crate::ati::eval::EvalError;
 use crate::ati::eval::cohort::{RealSubject, Splits};
 use crate::ati::eval::phantom::Phantom;
@@ -120,6 +124,9 @@ pub struct AriEvalRun {
 /// A trained fold: the prior and the baselines on the same samples.
 struct Fold {
     prior: Prior,
+    /// The prior refitted with the paper's pooled regression, when the recipe's pooling is
+    /// another ([`Method::SamePooled`]).
+    pooled: Option<Prior>,
     baselines: Baselines,
 }
 
@@ -149,6 +156,17 @@ fn train_fold(
     let bytes = prior::fit(&registrations, &config)?.to_bytes()?;
     let prior = Prior::from_bytes(&bytes)?;
     let train_time = t.elapsed();
+    let pooled = if config.pooling == Pooling::Pooled {
+        None
+    } else {
+        let pooled = TrainConfig {
+            pooling: Pooling::Pooled,
+            ..config.clone()
+        };
+        Some(Prior::from_bytes(
+            &prior::fit(&registrations, &pooled)?.to_bytes()?,
+        )?)
+    };
     let by_id: BTreeMap<&str, &Subject> = training.iter().map(|s| (s.id.as_str(), s)).collect();
     let mut observations = BTreeMap::new();
     for s in training {
@@ -156,7 +174,13 @@ fn train_fold(
             observations.insert(s.id.as_str(), o);
         }
     }
-    let baselines = Baselines::fit(&registrations, &by_id, &observations, protocol.lambda)?;
+    let baselines = Baselines::fit(
+        &registrations,
+        &by_id,
+        &observations,
+        protocol.lambda,
+        config.pooling,
+    )?;
     run.priors.push(FoldPrior {
         label,
         sha256: sha256_hex(&bytes),
@@ -164,7 +188,11 @@ fn train_fold(
         training_subjects: training.len(),
         train_time,
     });
-    Ok(Some(Fold { prior, baselines }))
+    Ok(Some(Fold {
+        prior,
+        pooled,
+        baselines,
+    }))
 }
 
 /// Scores `prediction` of `organ` against `subject` (and its phantom, for inclusion).
@@ -239,6 +267,11 @@ fn evaluate_subject(
         for method in Method::COMPARED {
             if let Some(p) = fold.baselines.predict(&fold.prior, method, organ, &obs)? {
                 predictions.push((method, p));
+            }
+        }
+        if let Some(pooled) = &fold.pooled {
+            if let Some(p) = fold.baselines.predict(pooled, Method::Same, organ, &obs)? {
+                predictions.push((Method::SamePooled, p));
             }
         }
         if let Some((real, warp)) = generator {

@@ -93,11 +93,15 @@ fn subjects(records: &[OrganRecord], split: Split) -> usize {
     s.len()
 }
 
-fn methods(split: Split) -> Vec<Method> {
+/// The methods of `split` that `run` scored, in table order.
+fn methods(run: &AriEvalRun, split: Split) -> Vec<Method> {
     let mut m = Method::COMPARED.to_vec();
-    if split == Split::VirtualHeldOut {
-        m.push(Method::Oracle);
-    }
+    m.extend([Method::SamePooled, Method::Oracle]);
+    m.retain(|m| {
+        run.records
+            .iter()
+            .any(|r| r.split == split && r.method == *m)
+    });
     m
 }
 
@@ -135,7 +139,7 @@ pub fn tables(run: &AriEvalRun) -> String {
             subjects(&run.records, *split)
         );
         let _ = writeln!(md, "| method | N pairs {HEADER}\n|---|---{RULE}");
-        for m in methods(*split) {
+        for m in methods(run, *split) {
             let s = Summary::of(select(&run.records, *split, m, None));
             let _ = writeln!(md, "| {} | {} | {}", m.label(), s.n, s.cells());
         }
@@ -156,7 +160,7 @@ pub fn tables(run: &AriEvalRun) -> String {
         md.push('\n');
     }
     for (i, split) in splits.iter().enumerate() {
-        let list = methods(*split);
+        let list = methods(run, *split);
         let _ = writeln!(
             md,
             "### Table {}. Centroid error (mm) by organ and method, {}\n",
@@ -200,7 +204,7 @@ pub fn tables(run: &AriEvalRun) -> String {
         split_title(Split::LeaveOneOut),
         split_title(Split::VirtualHeldOut)
     );
-    for m in methods(Split::VirtualHeldOut) {
+    for m in methods(run, Split::VirtualHeldOut) {
         let _ = writeln!(
             md,
             "| {} | {} | {} |",
@@ -259,7 +263,13 @@ y superior, z anterior) and are fitted on the samples the fold's prior keeps; th
 in what the organ's centroid displacement and log-scales are conditioned on
 (`edge/src/ari/eval/baselines.rs`):
 
-* **SAMe**: the prior's ridge regressors on `φ` of the organ's own 3 joints.
+* **SAMe**: the prior's ridge regressors on `φ` of the organ's own 3 joints, with the
+  recipe's pooling (`edge/src/ari/recipe.rs`, `pooling`): with at most 10 real subjects
+  behind the training set the slope is learned within each real subject (across its
+  synthetic copies) and every real subject weighs alike in the intercept.
+* **SAMe, pooled regression (paper's)**: the same prior refitted with every sample pooled,
+  as the paper fits it: an ablation of the pooling. The regression baselines below use the
+  recipe's pooling, like SAMe.
 * **Template mean**: the training mean (no personalization).
 * **PCA subspace**: the mean surface of a point-distribution model of the organ (template
   vertices' ICP correspondences on the training organs, in the ACS); with no subject
@@ -286,6 +296,13 @@ its surface (nearest surface vertex).
   labelled volume) and their virtual subjects: two real subjects per fold, so the
   regressors mostly learn the virtual population's body-scale relations. Real figures are
   anecdotal.
+* Pooling: two or three real anatomies cannot identify a slope on 10 features. Pooled, a
+  fold's regressors read the difference between the other phantom's and the HuBMAP male's
+  anatomy as an effect of their skeletons and carry it to the held-out skeleton; the
+  pooled row shows it (the pancreas). Within-subject pooling learns only how each anatomy
+  moves with its own body, and averages the anatomies. On the virtual split the order
+  reverses: there a held-out subject is a copy of a training anatomy, and a pooled
+  regressor that recognises which one from its skeleton is rewarded for it.
 * Every subject's skeleton is the rig of the body model fitted to its skin
   (`edge/src/ari/cohort/rig.rs`), as at run time; the ACS and the features come from it.
 * The lungs are the two organ keys `lung_left` and `lung_right` (the paper's one \"lung\").

@@ -200,6 +200,7 @@ fn train_split(
         method: Method::Ridge {
             lambda: recipe::RIDGE_LAMBDA,
         },
+        pooling: recipe::pooling(recipe::real_subjects(subjects)),
         seed: Some(recipe::POPULATION_SEED),
         sources: vec![format!("ATI evaluation split: {label}")],
         bones: BONE_GROUPS.to_vec(),
