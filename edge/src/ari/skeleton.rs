@@ -1,10 +1,20 @@
 //! The ARI joint whitelist and the skeletons built from it.
 //!
-//! The prior is conditioned on a small, fixed set of trunk joints that can be obtained in the
-//! same way offline (from bone labels of a segmented CT, see
-//! [`import::keypoints`](super::import::keypoints)) and online (from the rest rig of the body
-//! model, [`Skeleton::from_rig`]). This shared definition is what keeps training and
-//! inference consistent.
+//! The prior is conditioned on a small, fixed set of trunk joints read the same way offline
+//! and online: from the rig of the body model fitted to the subject ([`Skeleton::from_rig`]),
+//! a cohort subject's skin ([`cohort::rig`](super::cohort::rig)) or the observation at the
+//! bedside. This shared definition is what keeps training and inference consistent. A CT's
+//! bone labels give the same joints anatomically ([`import::keypoints`](super::import::keypoints)),
+//! which the import keeps as notes only: MakeHuman's joints do not sit on the bones.
+//!
+//! The paper's whitelist also has spine joints. The rig has them (MakeHuman `spine01`-`04`),
+//! and a whitelist with them was tried (2026-12-15, `same eval ari` with the default
+//! protocol): the nearest three joints of most organs became three spine joints, whose
+//! translation-free features `φ` see a short, nearly straight segment and no longer the
+//! trunk's length, and the leave-one-out centroid error rose from 21.4 to 38.5 mm (the
+//! lungs 19 → 65 mm, superior–inferior). The fitted spine also bends with the fit's free
+//! `spine03` rotation, which moves every joint above it. So the whitelist stays the hips,
+//! shoulders and neck.
 
 use nalgebra::Point3;
 use same_schemas::Rig;

@@ -3,6 +3,8 @@
 
 use std::fmt::Write as _;
 
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 use same_schemas::OrganKey;
 
 use super::baselines::Method;
@@ -70,6 +72,51 @@ fn select(
     records.iter().filter(move |r| {
         r.split == split && r.method == method && organ.is_none_or(|o| r.organ == o)
     })
+}
+
+/// Resamples of the paired bootstrap.
+pub const BOOTSTRAP_RESAMPLES: usize = 10_000;
+/// Seed of the paired bootstrap.
+pub const BOOTSTRAP_SEED: u64 = 20_240_110;
+
+/// The paired difference of centroid error `a − b` (mm) over the case-organ pairs both
+/// methods scored in `split`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PairedDifference {
+    pub n: usize,
+    pub mean_mm: f64,
+    /// Percentile bootstrap 95 % interval of the mean: [`BOOTSTRAP_RESAMPLES`] resamples of
+    /// the pairs with replacement, seed [`BOOTSTRAP_SEED`]. The pairs of one subject are
+    /// not independent, so the interval is, if anything, too narrow.
+    pub ci_mm: (f64, f64),
+}
+
+impl PairedDifference {
+    pub fn of(records: &[OrganRecord], split: Split, a: Method, b: Method) -> Option<Self> {
+        let d: Vec<f64> = select(records, split, a, None)
+            .filter_map(|ra| {
+                select(records, split, b, Some(ra.organ))
+                    .find(|rb| rb.subject == ra.subject)
+                    .map(|rb| 1e3 * (ra.score.centroid_error_m - rb.score.centroid_error_m))
+            })
+            .collect();
+        if d.is_empty() {
+            return None;
+        }
+        let n = d.len();
+        let mean = |v: &mut dyn Iterator<Item = f64>| v.sum::<f64>() / n as f64;
+        let mut rng = ChaCha8Rng::seed_from_u64(BOOTSTRAP_SEED);
+        let mut means: Vec<f64> = (0..BOOTSTRAP_RESAMPLES)
+            .map(|_| mean(&mut (0..n).map(|_| d[rng.random_range(0..n)])))
+            .collect();
+        means.sort_by(f64::total_cmp);
+        let at = |q: f64| means[((q * BOOTSTRAP_RESAMPLES as f64) as usize).min(means.len() - 1)];
+        Some(PairedDifference {
+            n,
+            mean_mm: mean(&mut d.iter().copied()),
+            ci_mm: (at(0.025), at(0.975)),
+        })
+    }
 }
 
 fn organs(records: &[OrganRecord], split: Split) -> Vec<OrganKey> {
@@ -213,6 +260,35 @@ pub fn tables(run: &AriEvalRun) -> String {
             inclusion(&run.records, Split::VirtualHeldOut, m).cell()
         );
     }
+    let _ = writeln!(
+        md,
+        "\n### Table 6. Centroid error of SAMe minus each method (mm; mean over the case-organ pairs both scored, paired bootstrap 95 % interval; negative: SAMe closer)\n"
+    );
+    let _ = writeln!(
+        md,
+        "| method | {} | {} |\n|---|---|---|",
+        split_title(Split::LeaveOneOut),
+        split_title(Split::VirtualHeldOut)
+    );
+    for m in methods(run, Split::VirtualHeldOut) {
+        if m == Method::Same {
+            continue;
+        }
+        let cell = |split: Split| match PairedDifference::of(&run.records, split, Method::Same, m) {
+            Some(d) => format!(
+                "{:+.2} [{:+.2}, {:+.2}] (n={})",
+                d.mean_mm, d.ci_mm.0, d.ci_mm.1, d.n
+            ),
+            None => "—".into(),
+        };
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} |",
+            m.label(),
+            cell(Split::LeaveOneOut),
+            cell(Split::VirtualHeldOut)
+        );
+    }
     md
 }
 
@@ -239,7 +315,7 @@ pub fn document(run: &AriEvalRun, meta: &DocumentMeta) -> String {
     let pr = &run.protocol;
     let _ = writeln!(
         md,
-        "* Protocol (fixed before any result; `edge/src/ari/eval/mod.rs`): virtual population {} per real subject, seed {}; `v0..v{}` of each train the virtual-split prior, the other {} of each are held out (synthetic); ridge λ = {} for the prior and the regression baselines; skeletons from the body fit to each skin, no further noise; inclusion tolerance {:.0} mm.",
+        "* Protocol (fixed before any result; `edge/src/ari/eval/mod.rs`): virtual population {} per real subject, seed {}; `v0..v{}` of each train the virtual-split prior, the other {} of each are held out (synthetic); ridge λ = {} for the prior and the regression baselines; regressions pooled by `recipe::pooling` (within-subject up to 10 real subjects: introduced after the first, pooled results, whose fit stays in the tables as the ablation row); skeletons from the body fit to each skin, no further noise; inclusion tolerance {:.0} mm.",
         pr.virtual_per_subject,
         pr.seed,
         pr.virtual_training.saturating_sub(1),
@@ -312,3 +388,63 @@ its surface (nearest surface vertex).
   with the training set, so they measure how well each method recovers the generator's
   body-scale relation, bounded below by the oracle row.
 ";
+
+#[cfg(test)]
+mod tests {
+    use nalgebra::Vector3;
+
+    use super::*;
+    use crate::ari::eval::metrics::OrganScore;
+
+    fn record(subject: &str, organ: &str, method: Method, error_mm: f64) -> OrganRecord {
+        OrganRecord {
+            split: Split::LeaveOneOut,
+            subject: subject.into(),
+            synthetic: false,
+            organ: OrganKey::new(organ).expect("organ"),
+            method,
+            score: OrganScore {
+                centroid_error_m: error_mm * 1e-3,
+                axis_error_m: Vector3::zeros(),
+                scale_error: 0.0,
+                support_iou: 0.0,
+            },
+            included: 0,
+            targets: 0,
+        }
+    }
+
+    #[test]
+    fn paired_differences_pair_by_subject_and_organ() {
+        let mut records = Vec::new();
+        for (i, s) in ["a", "b", "c"].iter().enumerate() {
+            for organ in ["liver", "spleen"] {
+                let e = 10.0 + i as f64;
+                records.push(record(s, organ, Method::Same, e));
+                records.push(record(s, organ, Method::TemplateMean, e + 4.0));
+            }
+        }
+        // A pair only one method scored does not count.
+        records.push(record("d", "liver", Method::Same, 99.0));
+        let d = PairedDifference::of(
+            &records,
+            Split::LeaveOneOut,
+            Method::Same,
+            Method::TemplateMean,
+        )
+        .expect("pairs");
+        assert_eq!(d.n, 6);
+        // A constant difference: the mean and both ends of the interval are it.
+        assert!((d.mean_mm + 4.0).abs() < 1e-9);
+        assert!((d.ci_mm.0 + 4.0).abs() < 1e-9 && (d.ci_mm.1 + 4.0).abs() < 1e-9);
+        assert!(
+            PairedDifference::of(
+                &records,
+                Split::VirtualHeldOut,
+                Method::Same,
+                Method::TemplateMean
+            )
+            .is_none()
+        );
+    }
+}
