@@ -10,7 +10,7 @@
 //! values below `max(n, p) · 1e-12 · σ_max` count as zero); ridge solves the normal equations
 //! `(XᵀX + λI) Wᵀ = XᵀY` by Cholesky.
 
-use nalgebra::{DMatrix, DVector, SMatrix, Vector3};
+use nalgebra::{DMatrix, DVector, SMatrix, SVector, Vector3};
 use serde::{Deserialize, Serialize};
 
 use super::error::AriError;
@@ -75,15 +75,7 @@ impl LinearModel {
         method: Method,
         pooling: Pooling,
     ) -> Result<Self, AriError> {
-        let dx: Vec<DVector<f64>> = x
-            .iter()
-            .map(|v| DVector::from_column_slice(v.as_slice()))
-            .collect();
-        let dy: Vec<DVector<f64>> = y
-            .iter()
-            .map(|v| DVector::from_column_slice(v.as_slice()))
-            .collect();
-        let m = DynLinearModel::fit_with(&dx, &dy, groups, method, pooling)?;
+        let m = DynLinearModel::fit_with(&dynamic(x), &dynamic(y), groups, method, pooling)?;
         if m.weights.ncols() != FEATURE_DIM || m.weights.nrows() != 3 {
             return Err(AriError::Training {
                 organ: String::new(),
@@ -98,6 +90,13 @@ impl LinearModel {
             bias: Vector3::new(m.bias[0], m.bias[1], m.bias[2]),
         })
     }
+}
+
+/// Fixed-size vectors as dynamic ones.
+fn dynamic<const D: usize>(v: &[SVector<f64, D>]) -> Vec<DVector<f64>> {
+    v.iter()
+        .map(|v| DVector::from_column_slice(v.as_slice()))
+        .collect()
 }
 
 /// How the samples of one real subject (a real subject and the synthetic subjects made
@@ -347,14 +346,7 @@ mod tests {
             Pooling::Pooled,
         )
         .unwrap();
-        let dx: Vec<DVector<f64>> = x
-            .iter()
-            .map(|v| DVector::from_column_slice(v.as_slice()))
-            .collect();
-        let dy: Vec<DVector<f64>> = y
-            .iter()
-            .map(|v| DVector::from_column_slice(v.as_slice()))
-            .collect();
+        let (dx, dy) = (super::dynamic(&x), super::dynamic(&y));
         let dynamic = DynLinearModel::fit(&dx, &dy, 1e-3).unwrap();
         for (xi, yi) in dx.iter().zip(&x) {
             let a = dynamic.predict(xi);

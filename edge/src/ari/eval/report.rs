@@ -240,56 +240,49 @@ pub fn tables(run: &AriEvalRun) -> String {
         }
         md.push('\n');
     }
-    let _ = writeln!(
-        md,
-        "### Table 5. Liver target-in-organ inclusion at {:.0} mm (%, Wilson 95 % CI; targets: the centroid and 3 landmarks per subject)\n",
+    let title = format!(
+        "Table 5. Liver target-in-organ inclusion at {:.0} mm (%, Wilson 95 % CI; targets: the centroid and 3 landmarks per subject)",
         1e3 * run.protocol.inclusion_tolerance_m
     );
-    let _ = writeln!(
-        md,
-        "| method | {} | {} |\n|---|---|---|",
-        split_title(Split::LeaveOneOut),
-        split_title(Split::VirtualHeldOut)
-    );
-    for m in methods(run, Split::VirtualHeldOut) {
-        let _ = writeln!(
-            md,
-            "| {} | {} | {} |",
-            m.label(),
-            inclusion(&run.records, Split::LeaveOneOut, m).cell(),
-            inclusion(&run.records, Split::VirtualHeldOut, m).cell()
-        );
-    }
-    let _ = writeln!(
-        md,
-        "\n### Table 6. Centroid error of SAMe minus each method (mm; mean over the case-organ pairs both scored, paired bootstrap 95 % interval; negative: SAMe closer)\n"
-    );
-    let _ = writeln!(
-        md,
-        "| method | {} | {} |\n|---|---|---|",
-        split_title(Split::LeaveOneOut),
-        split_title(Split::VirtualHeldOut)
-    );
-    for m in methods(run, Split::VirtualHeldOut) {
-        if m == Method::Same {
-            continue;
-        }
-        let cell = |split: Split| match PairedDifference::of(&run.records, split, Method::Same, m) {
+    let all = methods(run, Split::VirtualHeldOut);
+    by_split(&mut md, &title, &all, |m, split| {
+        inclusion(&run.records, split, m).cell()
+    });
+    let others: Vec<Method> = all.into_iter().filter(|m| *m != Method::Same).collect();
+    by_split(
+        &mut md,
+        "Table 6. Centroid error of SAMe minus each method (mm; mean over the case-organ pairs both scored, paired bootstrap 95 % interval; negative: SAMe closer)",
+        &others,
+        |m, split| match PairedDifference::of(&run.records, split, Method::Same, m) {
             Some(d) => format!(
                 "{:+.2} [{:+.2}, {:+.2}] (n={})",
                 d.mean_mm, d.ci_mm.0, d.ci_mm.1, d.n
             ),
             None => "—".into(),
-        };
+        },
+    );
+    md
+}
+
+/// A table with one row per method of `rows` and one column per split, titled `title`.
+fn by_split(md: &mut String, title: &str, rows: &[Method], cell: impl Fn(Method, Split) -> String) {
+    let splits = [Split::LeaveOneOut, Split::VirtualHeldOut];
+    let _ = writeln!(
+        md,
+        "### {title}\n\n| method | {} | {} |\n|---|---|---|",
+        split_title(splits[0]),
+        split_title(splits[1])
+    );
+    for m in rows {
         let _ = writeln!(
             md,
             "| {} | {} | {} |",
             m.label(),
-            cell(Split::LeaveOneOut),
-            cell(Split::VirtualHeldOut)
+            cell(*m, splits[0]),
+            cell(*m, splits[1])
         );
     }
-    md
+    md.push('\n');
 }
 
 /// The whole `docs/results/ari.md`.
