@@ -100,11 +100,19 @@ fn smoke_eval_on_synthetic_phantoms() {
         2 * (1 + protocol.virtual_training)
     );
 
-    // Every case-organ pair is scored by the five methods (and the oracle on virtual ones).
+    // Every case-organ pair is scored by the five methods. A leave-one-out fold has one
+    // real subject, where within-subject pooling is the pooled fit; the virtual split has
+    // two, so SAMe is also scored pooled (the ablation), and the oracle there too.
     let count = |split: Split| out.records.iter().filter(|r| r.split == split).count();
     let held_out = 2 * (protocol.virtual_per_subject - protocol.virtual_training);
     assert_eq!(count(Split::LeaveOneOut), 2 * organs * 5);
-    assert_eq!(count(Split::VirtualHeldOut), held_out * organs * 6);
+    assert_eq!(count(Split::VirtualHeldOut), held_out * organs * 7);
+    let pooled = |split: Split| {
+        out.records
+            .iter()
+            .any(|r| r.split == split && r.method == Method::SamePooled)
+    };
+    assert!(!pooled(Split::LeaveOneOut) && pooled(Split::VirtualHeldOut));
     for r in &out.records {
         let s = r.score;
         assert!(
@@ -154,6 +162,8 @@ fn smoke_eval_on_synthetic_phantoms() {
         "Generator oracle",
         "synthetic",
         "Liver target-in-organ inclusion",
+        "SAMe, pooled regression",
+        "Centroid error of SAMe minus each method",
         "kidney_right",
     ] {
         assert!(md.contains(needle), "{needle} in\n{md}");

@@ -36,9 +36,10 @@ pub const RIDGE_LAMBDA: f64 = 1e-3;
 /// between those anatomies and extrapolates them to a new skeleton (on the shipped cohort's
 /// leave-one-out it placed the pancreas 70 mm off, `docs/results/ari.md`). So up to
 /// `FEATURE_DIM` real subjects the slope is learned within subjects only
-/// ([`Pooling::WithinSubject`]); beyond, the paper's pooled regression.
+/// ([`Pooling::WithinSubject`]); beyond, the paper's pooled regression. With a single real
+/// subject the two are the same fit, named pooled.
 pub fn pooling(real_subjects: usize) -> Pooling {
-    if real_subjects <= FEATURE_DIM {
+    if (2..=FEATURE_DIM).contains(&real_subjects) {
         Pooling::WithinSubject
     } else {
         Pooling::Pooled
@@ -190,6 +191,14 @@ pub fn population_source(per_subject: usize, seed: u64) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_few_real_subjects_are_pooled_within_subjects() {
+        assert_eq!(pooling(1), Pooling::Pooled);
+        assert_eq!(pooling(3), Pooling::WithinSubject);
+        assert_eq!(pooling(FEATURE_DIM), Pooling::WithinSubject);
+        assert_eq!(pooling(FEATURE_DIM + 1), Pooling::Pooled);
+    }
 
     #[test]
     fn paper_organs_are_the_eleven_structures_with_both_lungs() {
