@@ -3,6 +3,8 @@
 
 use std::fmt::Write as _;
 
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 use same_schemas::OrganKey;
 
 use super::baselines::Method;
@@ -72,6 +74,51 @@ fn select(
     })
 }
 
+/// Resamples of the paired bootstrap.
+pub const BOOTSTRAP_RESAMPLES: usize = 10_000;
+/// Seed of the paired bootstrap.
+pub const BOOTSTRAP_SEED: u64 = 20_240_110;
+
+/// The paired difference of centroid error `a − b` (mm) over the case-organ pairs both
+/// methods scored in `split`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PairedDifference {
+    pub n: usize,
+    pub mean_mm: f64,
+    /// Percentile bootstrap 95 % interval of the mean: [`BOOTSTRAP_RESAMPLES`] resamples of
+    /// the pairs with replacement, seed [`BOOTSTRAP_SEED`]. The pairs of one subject are
+    /// not independent, so the interval is, if anything, too narrow.
+    pub ci_mm: (f64, f64),
+}
+
+impl PairedDifference {
+    pub fn of(records: &[OrganRecord], split: Split, a: Method, b: Method) -> Option<Self> {
+        let d: Vec<f64> = select(records, split, a, None)
+            .filter_map(|ra| {
+                select(records, split, b, Some(ra.organ))
+                    .find(|rb| rb.subject == ra.subject)
+                    .map(|rb| 1e3 * (ra.score.centroid_error_m - rb.score.centroid_error_m))
+            })
+            .collect();
+        if d.is_empty() {
+            return None;
+        }
+        let n = d.len();
+        let mean = |v: &mut dyn Iterator<Item = f64>| v.sum::<f64>() / n as f64;
+        let mut rng = ChaCha8Rng::seed_from_u64(BOOTSTRAP_SEED);
+        let mut means: Vec<f64> = (0..BOOTSTRAP_RESAMPLES)
+            .map(|_| mean(&mut (0..n).map(|_| d[rng.random_range(0..n)])))
+            .collect();
+        means.sort_by(f64::total_cmp);
+        let at = |q: f64| means[((q * BOOTSTRAP_RESAMPLES as f64) as usize).min(means.len() - 1)];
+        Some(PairedDifference {
+            n,
+            mean_mm: mean(&mut d.iter().copied()),
+            ci_mm: (at(0.025), at(0.975)),
+        })
+    }
+}
+
 fn organs(records: &[OrganRecord], split: Split) -> Vec<OrganKey> {
     let mut o: Vec<OrganKey> = Vec::new();
     for r in records.iter().filter(|r| r.split == split) {
@@ -93,11 +140,15 @@ fn subjects(records: &[OrganRecord], split: Split) -> usize {
     s.len()
 }
 
-fn methods(split: Split) -> Vec<Method> {
+/// The methods of `split` that `run` scored, in table order.
+fn methods(run: &AriEvalRun, split: Split) -> Vec<Method> {
     let mut m = Method::COMPARED.to_vec();
-    if split == Split::VirtualHeldOut {
-        m.push(Method::Oracle);
-    }
+    m.extend([Method::SamePooled, Method::Oracle]);
+    m.retain(|m| {
+        run.records
+            .iter()
+            .any(|r| r.split == split && r.method == *m)
+    });
     m
 }
 
@@ -135,7 +186,7 @@ pub fn tables(run: &AriEvalRun) -> String {
             subjects(&run.records, *split)
         );
         let _ = writeln!(md, "| method | N pairs {HEADER}\n|---|---{RULE}");
-        for m in methods(*split) {
+        for m in methods(run, *split) {
             let s = Summary::of(select(&run.records, *split, m, None));
             let _ = writeln!(md, "| {} | {} | {}", m.label(), s.n, s.cells());
         }
@@ -156,7 +207,7 @@ pub fn tables(run: &AriEvalRun) -> String {
         md.push('\n');
     }
     for (i, split) in splits.iter().enumerate() {
-        let list = methods(*split);
+        let list = methods(run, *split);
         let _ = writeln!(
             md,
             "### Table {}. Centroid error (mm) by organ and method, {}\n",
@@ -189,27 +240,49 @@ pub fn tables(run: &AriEvalRun) -> String {
         }
         md.push('\n');
     }
-    let _ = writeln!(
-        md,
-        "### Table 5. Liver target-in-organ inclusion at {:.0} mm (%, Wilson 95 % CI; targets: the centroid and 3 landmarks per subject)\n",
+    let title = format!(
+        "Table 5. Liver target-in-organ inclusion at {:.0} mm (%, Wilson 95 % CI; targets: the centroid and 3 landmarks per subject)",
         1e3 * run.protocol.inclusion_tolerance_m
     );
+    let all = methods(run, Split::VirtualHeldOut);
+    by_split(&mut md, &title, &all, |m, split| {
+        inclusion(&run.records, split, m).cell()
+    });
+    let others: Vec<Method> = all.into_iter().filter(|m| *m != Method::Same).collect();
+    by_split(
+        &mut md,
+        "Table 6. Centroid error of SAMe minus each method (mm; mean over the case-organ pairs both scored, paired bootstrap 95 % interval; negative: SAMe closer)",
+        &others,
+        |m, split| match PairedDifference::of(&run.records, split, Method::Same, m) {
+            Some(d) => format!(
+                "{:+.2} [{:+.2}, {:+.2}] (n={})",
+                d.mean_mm, d.ci_mm.0, d.ci_mm.1, d.n
+            ),
+            None => "—".into(),
+        },
+    );
+    md
+}
+
+/// A table with one row per method of `rows` and one column per split, titled `title`.
+fn by_split(md: &mut String, title: &str, rows: &[Method], cell: impl Fn(Method, Split) -> String) {
+    let splits = [Split::LeaveOneOut, Split::VirtualHeldOut];
     let _ = writeln!(
         md,
-        "| method | {} | {} |\n|---|---|---|",
-        split_title(Split::LeaveOneOut),
-        split_title(Split::VirtualHeldOut)
+        "### {title}\n\n| method | {} | {} |\n|---|---|---|",
+        split_title(splits[0]),
+        split_title(splits[1])
     );
-    for m in methods(Split::VirtualHeldOut) {
+    for m in rows {
         let _ = writeln!(
             md,
             "| {} | {} | {} |",
             m.label(),
-            inclusion(&run.records, Split::LeaveOneOut, m).cell(),
-            inclusion(&run.records, Split::VirtualHeldOut, m).cell()
+            cell(*m, splits[0]),
+            cell(*m, splits[1])
         );
     }
-    md
+    md.push('\n');
 }
 
 /// The whole `docs/results/ari.md`.
@@ -235,7 +308,7 @@ pub fn document(run: &AriEvalRun, meta: &DocumentMeta) -> String {
     let pr = &run.protocol;
     let _ = writeln!(
         md,
-        "* Protocol (fixed before any result; `edge/src/ari/eval/mod.rs`): virtual population {} per real subject, seed {}; `v0..v{}` of each train the virtual-split prior, the other {} of each are held out (synthetic); ridge λ = {} for the prior and the regression baselines; skeletons from the body fit to each skin, no further noise; inclusion tolerance {:.0} mm.",
+        "* Protocol (fixed before any result; `edge/src/ari/eval/mod.rs`): virtual population {} per real subject, seed {}; `v0..v{}` of each train the virtual-split prior, the other {} of each are held out (synthetic); ridge λ = {} for the prior and the regression baselines; regressions pooled by `recipe::pooling` (within-subject up to 10 real subjects: introduced after the first, pooled results, whose fit stays in the tables as the ablation row); skeletons from the body fit to each skin, no further noise; inclusion tolerance {:.0} mm.",
         pr.virtual_per_subject,
         pr.seed,
         pr.virtual_training.saturating_sub(1),
@@ -259,7 +332,13 @@ y superior, z anterior) and are fitted on the samples the fold's prior keeps; th
 in what the organ's centroid displacement and log-scales are conditioned on
 (`edge/src/ari/eval/baselines.rs`):
 
-* **SAMe**: the prior's ridge regressors on `φ` of the organ's own 3 joints.
+* **SAMe**: the prior's ridge regressors on `φ` of the organ's own 3 joints, with the
+  recipe's pooling (`edge/src/ari/recipe.rs`, `pooling`): with at most 10 real subjects
+  behind the training set the slope is learned within each real subject (across its
+  synthetic copies) and every real subject weighs alike in the intercept.
+* **SAMe, pooled regression (paper's)**: the same prior refitted with every sample pooled,
+  as the paper fits it: an ablation of the pooling. The regression baselines below use the
+  recipe's pooling, like SAMe.
 * **Template mean**: the training mean (no personalization).
 * **PCA subspace**: the mean surface of a point-distribution model of the organ (template
   vertices' ICP correspondences on the training organs, in the ACS); with no subject
@@ -286,6 +365,13 @@ its surface (nearest surface vertex).
   labelled volume) and their virtual subjects: two real subjects per fold, so the
   regressors mostly learn the virtual population's body-scale relations. Real figures are
   anecdotal.
+* Pooling: two or three real anatomies cannot identify a slope on 10 features. Pooled, a
+  fold's regressors read the difference between the other phantom's and the HuBMAP male's
+  anatomy as an effect of their skeletons and carry it to the held-out skeleton; the
+  pooled row shows it (the pancreas). Within-subject pooling learns only how each anatomy
+  moves with its own body, and averages the anatomies. On the virtual split the order
+  reverses: there a held-out subject is a copy of a training anatomy, and a pooled
+  regressor that recognises which one from its skeleton is rewarded for it.
 * Every subject's skeleton is the rig of the body model fitted to its skin
   (`edge/src/ari/cohort/rig.rs`), as at run time; the ACS and the features come from it.
 * The lungs are the two organ keys `lung_left` and `lung_right` (the paper's one \"lung\").
@@ -295,3 +381,63 @@ its surface (nearest surface vertex).
   with the training set, so they measure how well each method recovers the generator's
   body-scale relation, bounded below by the oracle row.
 ";
+
+#[cfg(test)]
+mod tests {
+    use nalgebra::Vector3;
+
+    use super::*;
+    use crate::ari::eval::metrics::OrganScore;
+
+    fn record(subject: &str, organ: &str, method: Method, error_mm: f64) -> OrganRecord {
+        OrganRecord {
+            split: Split::LeaveOneOut,
+            subject: subject.into(),
+            synthetic: false,
+            organ: OrganKey::new(organ).expect("organ"),
+            method,
+            score: OrganScore {
+                centroid_error_m: error_mm * 1e-3,
+                axis_error_m: Vector3::zeros(),
+                scale_error: 0.0,
+                support_iou: 0.0,
+            },
+            included: 0,
+            targets: 0,
+        }
+    }
+
+    #[test]
+    fn paired_differences_pair_by_subject_and_organ() {
+        let mut records = Vec::new();
+        for (i, s) in ["a", "b", "c"].iter().enumerate() {
+            for organ in ["liver", "spleen"] {
+                let e = 10.0 + i as f64;
+                records.push(record(s, organ, Method::Same, e));
+                records.push(record(s, organ, Method::TemplateMean, e + 4.0));
+            }
+        }
+        // A pair only one method scored does not count.
+        records.push(record("d", "liver", Method::Same, 99.0));
+        let d = PairedDifference::of(
+            &records,
+            Split::LeaveOneOut,
+            Method::Same,
+            Method::TemplateMean,
+        )
+        .expect("pairs");
+        assert_eq!(d.n, 6);
+        // A constant difference: the mean and both ends of the interval are it.
+        assert!((d.mean_mm + 4.0).abs() < 1e-9);
+        assert!((d.ci_mm.0 + 4.0).abs() < 1e-9 && (d.ci_mm.1 + 4.0).abs() < 1e-9);
+        assert!(
+            PairedDifference::of(
+                &records,
+                Split::VirtualHeldOut,
+                Method::Same,
+                Method::TemplateMean
+            )
+            .is_none()
+        );
+    }
+}
