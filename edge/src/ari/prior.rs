@@ -140,7 +140,8 @@ impl Similarity {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum OrganTemplate {
-    /// The organ's mesh of the asset's template library, placed in the reference ACS.
+    /// The organ's mesh of the asset's template library, placed in the reference ACS (or
+    /// that of [`OrganPrior::placed_on`]).
     Library {
         placement: Similarity,
         vertices: u32,
@@ -316,6 +317,11 @@ pub struct StructureFit {
 pub struct OrganPrior {
     pub organ: OrganKey,
     pub template: OrganTemplate,
+    /// The real subject the template was placed on, when the reference lacks the organ (the
+    /// first subject with a complete skeleton that has it; the template then lives in that
+    /// subject's ACS, which is as canonical as the reference's). `None`: the reference.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub placed_on: Option<String>,
     /// The mean local shape, as a displacement of the template.
     pub mean_shape: ShapeField,
     /// RMS over the template's vertices of the mean shape's displacement, metres.
@@ -581,6 +587,9 @@ impl StructureRegistration {
 pub struct OrganRegistration {
     pub organ: OrganKey,
     pub template: OrganTemplate,
+    /// See [`OrganPrior::placed_on`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub placed_on: Option<String>,
     pub landmarks: Vec<TemplateLandmark>,
     #[serde(flatten)]
     pub structure: StructureRegistration,
@@ -817,14 +826,23 @@ fn register_organ(
 ) -> Result<OrganRegistration, AriError> {
     let name = organ.as_str();
     let context = in_context(name);
-    let reference_surface = reference
-        .organs
-        .get(&organ)
-        .ok_or_else(|| AriError::Training {
-            organ: name.to_owned(),
-            message: format!("the reference `{}` lacks it", reference.id),
-        })?;
-    let reference_local = local_vertices(reference_surface, reference_skeleton);
+    // The reference, or the first real subject that has the organ when the reference lacks
+    // it (the aorta and the IVC of a cohort whose reference is ICRP AM).
+    let (placed_on, (surface, skeleton)) = match reference.organs.get(&organ) {
+        Some(surface) => (None, (surface, reference_skeleton)),
+        None => subjects
+            .iter()
+            .filter(|(s, _)| !s.is_synthetic())
+            .find_map(|(s, k)| s.organs.get(&organ).map(|o| (Some(s.id.clone()), (o, k))))
+            .ok_or_else(|| AriError::Training {
+                organ: name.to_owned(),
+                message: format!(
+                    "neither the reference `{}` nor another real subject has it",
+                    reference.id
+                ),
+            })?,
+    };
+    let reference_local = local_vertices(surface, skeleton);
     let (source, template) = match library.get(organ) {
         Some(t) => {
             let placement = place_template(t, &reference_local).map_err(&context)?;
@@ -909,6 +927,7 @@ fn register_organ(
     Ok(OrganRegistration {
         organ,
         template: source,
+        placed_on,
         landmarks,
         structure: StructureRegistration {
             name: name.to_owned(),
@@ -946,6 +965,7 @@ fn fit_organ(
     Ok(OrganPrior {
         organ: registration.organ,
         template: registration.template.clone(),
+        placed_on: registration.placed_on.clone(),
         mean_shape,
         mean_shape_rms_m,
         registration_chamfer_rms_m: chamfers.iter().sum::<f64>() / chamfers.len().max(1) as f64,

@@ -11,7 +11,9 @@
 //!   the regressors bounded. Pooling by [`pooling`]: within-subject while the cohort has no
 //!   more real subjects than `φ` has features, pooled (the paper's) beyond.
 //! * Reference: the first subject of the cohort with a complete skeleton (ICRP AM for the
-//!   shipped phantoms).
+//!   shipped phantoms). An organ the reference lacks has its template placed on the first
+//!   real subject with a complete skeleton that has it (the TotalSegmentator example's aorta
+//!   and IVC; [`OrganPrior::placed_on`](super::prior::OrganPrior::placed_on)).
 
 use same_schemas::vocab::{LabelSource, OrganKey, organ_for_label};
 
