@@ -28,9 +28,11 @@ pub const FLUSH_EVERY: Duration = Duration::from_secs(1);
 /// How long a session may stay quiet before its file is finished (by default).
 pub const IDLE_CLOSE: Duration = Duration::from_secs(60);
 
-/// Scene budgets of recordings: meshes decimated so that a scene message stays small.
+/// Scene budgets of recordings: meshes decimated so that a scene message stays small (the
+/// prior's 12 organs and 5 bone groups at 300 triangles and the skin at 3,000: about 0.95 MB
+/// of JSON).
 pub const SCENE_OPTIONS: SceneOptions = SceneOptions {
-    max_triangles_per_organ: 400,
+    max_triangles_per_organ: 300,
     max_skin_triangles: 3_000,
     arrow_length_m: 0.08,
     marker_diameter_m: 0.012,

@@ -4,7 +4,8 @@
 //! # Protocol (fixed before any result was seen)
 //! * **Subjects.** The real subjects with a labelled volume, a complete skeleton and a skin
 //!   are scored (the ICRP AM and AF phantoms of the shipped data). Training-only subjects
-//!   (the HuBMAP male: meshes, no labelled volume) train every fold and are never scored.
+//!   (the HuBMAP male: meshes, no labelled volume; the TotalSegmentator example: a partial
+//!   field of view) train every fold and are never scored.
 //! * **(a) Leave one real subject out.** For each real subject `h`, a prior is trained with
 //!   the committed recipe ([`crate::ari::recipe`]) on every other real subject and its
 //!   virtual subjects; neither `h` nor any virtual subject made from it is trained on, and
@@ -291,7 +292,7 @@ fn evaluate_subject(
 }
 
 /// Runs the protocol on `reals` (each with its phantom, scored); `training_only` are real
-/// subjects without a phantom (the HuBMAP male) that, with their virtual subjects, train
+/// subjects that are not scored (the HuBMAP male, the TotalSegmentator example) that, with their virtual subjects, train
 /// every prior but are not scored. `progress` is told each step.
 pub fn run(
     reals: &[RealSubject],

@@ -362,12 +362,14 @@ its surface (nearest surface vertex).
   scored subjects are the two ICRP phantoms (and virtual subjects warped from them), not 35
   Quadra-HC cases: the real rows have N = 2 per organ. Each leave-one-out prior is trained
   on the other phantom, the HuBMAP Visible Human male (training only: it has meshes but no
-  labelled volume) and their virtual subjects: two real subjects per fold, so the
-  regressors mostly learn the virtual population's body-scale relations. Real figures are
-  anecdotal.
+  labelled volume), the TotalSegmentator example (training only: an abdominal CT whose
+  skeleton above T11 is extrapolated by the body fit to its field of view) and their
+  virtual subjects: three real subjects per fold (two for the organs the CT cuts off), so
+  the regressors mostly learn the virtual population's body-scale relations. Real figures
+  are anecdotal.
 * Pooling: two or three real anatomies cannot identify a slope on 10 features. Pooled, a
-  fold's regressors read the difference between the other phantom's and the HuBMAP male's
-  anatomy as an effect of their skeletons and carry it to the held-out skeleton; the
+  fold's regressors read the differences between the other phantom's, the HuBMAP male's
+  and the CT's anatomies as an effect of their skeletons and carry it to the held-out skeleton; the
   pooled row shows it (the pancreas). Within-subject pooling learns only how each anatomy
   moves with its own body, and averages the anatomies. On the virtual split the order
   reverses: there a held-out subject is a copy of a training anatomy, and a pooled
@@ -375,8 +377,8 @@ its surface (nearest surface vertex).
 * Every subject's skeleton is the rig of the body model fitted to its skin
   (`edge/src/ari/cohort/rig.rs`), as at run time; the ACS and the features come from it.
 * The lungs are the two organ keys `lung_left` and `lung_right` (the paper's one \"lung\").
-  The aorta and inferior vena cava have templates (TotalSegmentator example), but no subject
-  with a whole-body skin labels them, so those rows are absent.
+  The aorta and inferior vena cava are labelled only by the TotalSegmentator example, which
+  trains every prior but is not scored (one real subject), so those rows are absent.
 * Virtual rows are **synthetic**: the held-out virtual subjects share their real subject
   with the training set, so they measure how well each method recovers the generator's
   body-scale relation, bounded below by the oracle row.
