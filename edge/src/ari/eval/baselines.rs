@@ -24,6 +24,10 @@
 //! * **Skin-only conditioning** (surface-only conditioning from the torso geometry): ridge
 //!   of `y` on the skin's breadth and depth in 1 cm-thick slabs at the ACS heights
 //!   [`TORSO_LEVELS_M`] (14 features).
+//!
+//!   Both skin-conditioned baselines train only on whole-body skins
+//!   ([`Observation::whole_body`]): a CT's partial field of view (the TotalSegmentator
+//!   example and its virtual subjects) has the extents of its slab, not of its body.
 //! * **Generator oracle** (virtual subjects only): the real organ carried by the virtual
 //!   subject's body warp without its own shift and scale draw: the conditional mean of the
 //!   generator given the skeleton, the floor no skeleton-conditioned prior can beat.
@@ -37,6 +41,7 @@ use nalgebra::{DVector, Point3, Vector3};
 use same_schemas::OrganKey;
 
 use crate::ari::cohort::{Subject, Surface};
+use crate::ari::cohort::rig::MIN_BODY_HEIGHT_M;
 use crate::ari::decompose::correspondences;
 use crate::ari::error::AriError;
 use crate::ari::prior::{Registrations, SampleRegistration};
@@ -96,6 +101,11 @@ pub struct Observation {
     /// Breadth and depth of the skin at each of [`TORSO_LEVELS_M`], metres (0 where the
     /// slab holds no skin).
     pub torso: [f64; 2 * TORSO_LEVELS_M.len()],
+    /// Whether the skin covers the whole body (a superior–inferior extent of at least
+    /// [`MIN_BODY_HEIGHT_M`]); a CT's partial field of view does not, and its extents and
+    /// torso slabs describe the slab, not the body, so the skin-conditioned baselines do not
+    /// train on it.
+    pub whole_body: bool,
 }
 
 impl Observation {
@@ -112,6 +122,7 @@ impl Observation {
         let acs = skeleton.acs();
         let local: Vec<Point3<f64>> = skin.vertices().iter().map(|p| acs.to_local(p)).collect();
         let all = extent(local.iter());
+        let (lo, hi) = skin.bounding_box();
         let mut torso = [0.0; 2 * TORSO_LEVELS_M.len()];
         for (i, y) in TORSO_LEVELS_M.iter().enumerate() {
             let e = extent(local.iter().filter(|p| (p.y - y).abs() <= SLAB_HALF_M));
@@ -122,6 +133,7 @@ impl Observation {
             skeleton,
             habitus: all.into(),
             torso,
+            whole_body: hi.y - lo.y >= MIN_BODY_HEIGHT_M,
         }
     }
 }
@@ -157,8 +169,10 @@ pub struct Prediction {
 struct OrganBaselines {
     organ: OrganKey,
     mean: DynLinearModel,
-    body_shape: DynLinearModel,
-    skin: DynLinearModel,
+    /// The skin-conditioned regressors, `None` when no kept sample has a whole-body skin
+    /// (the aorta and the IVC of the shipped data, from a CT's partial field of view only).
+    body_shape: Option<DynLinearModel>,
+    skin: Option<DynLinearModel>,
     /// The point-distribution model's mean surface, ACS, metres (template triangles).
     pdm_mean: Vec<Point3<f64>>,
 }
@@ -204,13 +218,12 @@ impl Baselines {
                 .iter()
                 .map(|p| Point3::from(*p))
                 .collect();
-            let mut y = Vec::new();
-            let (mut none, mut habitus, mut torso) = (Vec::new(), Vec::new(), Vec::new());
+            let (mut y, mut none) = (Vec::new(), Vec::new());
+            // The skin-conditioned baselines' samples: whole-body skins only.
+            let (mut y_skin, mut habitus, mut torso, mut skin_groups) =
+                (Vec::new(), Vec::new(), Vec::new(), Vec::new());
             let mut pdm_sum = vec![Vector3::zeros(); template.len()];
             let groups: Vec<&str> = kept.iter().map(|s| s.real_subject.as_str()).collect();
-            let fit = |x: &[DVector<f64>], y: &[DVector<f64>]| {
-                DynLinearModel::fit_with(x, y, &groups, ridge, pooling)
-            };
             for s in &kept {
                 let (Some(subject), Some(obs)) = (
                     subjects.get(s.subject.as_str()),
@@ -230,15 +243,24 @@ impl Baselines {
                 }
                 y.push(descriptors(s));
                 none.push(DVector::zeros(0));
-                habitus.push(DVector::from_column_slice(&obs.habitus));
-                torso.push(DVector::from_column_slice(&obs.torso));
+                if obs.whole_body {
+                    y_skin.push(descriptors(s));
+                    habitus.push(DVector::from_column_slice(&obs.habitus));
+                    torso.push(DVector::from_column_slice(&obs.torso));
+                    skin_groups.push(s.real_subject.as_str());
+                }
             }
+            let skin_fit = |x: &[DVector<f64>]| {
+                (!x.is_empty())
+                    .then(|| DynLinearModel::fit_with(x, &y_skin, &skin_groups, ridge, pooling))
+                    .transpose()
+            };
             let n = kept.len().max(1) as f64;
             organs.push(OrganBaselines {
                 organ: o.organ,
-                mean: fit(&none, &y)?,
-                body_shape: fit(&habitus, &y)?,
-                skin: fit(&torso, &y)?,
+                mean: DynLinearModel::fit_with(&none, &y, &groups, ridge, pooling)?,
+                body_shape: skin_fit(&habitus)?,
+                skin: skin_fit(&torso)?,
                 pdm_mean: pdm_sum.iter().map(|s| Point3::from(s / n)).collect(),
             });
         }
@@ -246,7 +268,8 @@ impl Baselines {
     }
 
     /// `method`'s prediction of `organ` for a subject (not [`Method::Oracle`], which needs
-    /// the generator: see [`oracle`]). `None` when the fold has no such organ. `prior` is
+    /// the generator: see [`oracle`]). `None` when the fold has no such organ (or, for a
+    /// skin-conditioned method, no whole-body skin with it). `prior` is
     /// the prior of [`Method::Same`] or, for [`Method::SamePooled`], its pooled refit.
     pub fn predict(
         &self,
@@ -265,13 +288,18 @@ impl Baselines {
                 prior.instantiate_organ(skeleton, organ, options)?
             }
             Method::TemplateMean | Method::BodyShapeOnly | Method::SkinOnly => {
-                let y = match method {
-                    Method::TemplateMean => b.mean.predict(&DVector::zeros(0)),
-                    Method::BodyShapeOnly => b
-                        .body_shape
-                        .predict(&DVector::from_column_slice(&obs.habitus)),
-                    _ => b.skin.predict(&DVector::from_column_slice(&obs.torso)),
+                let (model, x) = match method {
+                    Method::TemplateMean => (Some(&b.mean), DVector::zeros(0)),
+                    Method::BodyShapeOnly => (
+                        b.body_shape.as_ref(),
+                        DVector::from_column_slice(&obs.habitus),
+                    ),
+                    _ => (b.skin.as_ref(), DVector::from_column_slice(&obs.torso)),
                 };
+                let Some(model) = model else {
+                    return Ok(None);
+                };
+                let y = model.predict(&x);
                 let (dc, ls) = split(&y);
                 prior.instantiate_organ_from(skeleton, organ, dc, ls, options)?
             }
