@@ -40,8 +40,8 @@ use std::collections::BTreeMap;
 use nalgebra::{DVector, Point3, Vector3};
 use same_schemas::OrganKey;
 
-use crate::ari::cohort::{Subject, Surface};
 use crate::ari::cohort::rig::MIN_BODY_HEIGHT_M;
+use crate::ari::cohort::{Subject, Surface};
 use crate::ari::decompose::correspondences;
 use crate::ari::error::AriError;
 use crate::ari::prior::{Registrations, SampleRegistration};
