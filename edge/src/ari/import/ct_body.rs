@@ -10,7 +10,7 @@
 //!    mask. A table plate thinner than `2 r + 1` voxels does not survive the erosion; the
 //!    body does.
 
-use super::volume::{LabelVolume, face_neighbours};
+use super::volume::{LabelVolume, components, largest_component};
 
 /// The body threshold, Hounsfield units.
 pub const BODY_HU: f64 = -500.0;
@@ -128,33 +128,8 @@ fn sweep(mask: &mut [bool], dims: [usize; 3], axis: usize, r: usize, dilate: boo
 
 /// Keeps the largest 6-connected component (the first in scan order among equals).
 fn keep_largest(mask: &mut [bool], dims: [usize; 3]) {
-    let mut component = vec![u32::MAX; mask.len()];
-    let mut sizes = Vec::new();
-    let mut stack = Vec::new();
-    for seed in 0..mask.len() {
-        if !mask[seed] || component[seed] != u32::MAX {
-            continue;
-        }
-        let id = sizes.len() as u32;
-        component[seed] = id;
-        stack.push(seed);
-        let mut size = 0usize;
-        while let Some(v) = stack.pop() {
-            size += 1;
-            for w in face_neighbours(v, dims).into_iter().flatten() {
-                if mask[w] && component[w] == u32::MAX {
-                    component[w] = id;
-                    stack.push(w);
-                }
-            }
-        }
-        sizes.push(size);
-    }
-    let largest = sizes
-        .iter()
-        .enumerate()
-        .max_by_key(|(i, s)| (**s, std::cmp::Reverse(*i)))
-        .map(|(i, _)| i as u32);
+    let (component, sizes) = components(dims, |v| mask[v]);
+    let largest = largest_component(&sizes);
     for (m, c) in mask.iter_mut().zip(&component) {
         *m = *m && Some(*c) == largest;
     }

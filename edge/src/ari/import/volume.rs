@@ -215,35 +215,8 @@ impl Mask {
     /// (all of them when `largest_only` is false, else only the largest); returns the kept
     /// voxel count. Components are labelled in scan order, so the result is deterministic.
     pub fn filter_components(&mut self, min_voxels: usize, largest_only: bool) -> usize {
-        let n = self.values.len();
-        let mut component = vec![u32::MAX; n];
-        let mut sizes: Vec<usize> = Vec::new();
-        let mut stack = Vec::new();
-        let [nx, ny, nz] = self.dims;
-        for seed in 0..n {
-            if self.values[seed] <= 0.5 || component[seed] != u32::MAX {
-                continue;
-            }
-            let id = sizes.len() as u32;
-            let mut size = 0;
-            component[seed] = id;
-            stack.push(seed);
-            while let Some(v) = stack.pop() {
-                size += 1;
-                for w in face_neighbours(v, [nx, ny, nz]).into_iter().flatten() {
-                    if self.values[w] > 0.5 && component[w] == u32::MAX {
-                        component[w] = id;
-                        stack.push(w);
-                    }
-                }
-            }
-            sizes.push(size);
-        }
-        let largest = sizes
-            .iter()
-            .enumerate()
-            .max_by_key(|(i, s)| (**s, std::cmp::Reverse(*i)))
-            .map(|(i, _)| i as u32);
+        let (component, sizes) = components(self.dims, |v| self.values[v] > 0.5);
+        let largest = largest_component(&sizes);
         let keep: Vec<bool> = sizes
             .iter()
             .enumerate()
@@ -289,6 +262,48 @@ impl Mask {
             std::mem::swap(&mut self.values, &mut scratch);
         }
     }
+}
+
+/// The 6-connected components of the voxels of a `dims` grid (`i` fastest) for which
+/// `occupied` holds, labelled in scan order: each voxel's component (`u32::MAX` for an
+/// unoccupied one) and each component's voxel count.
+pub(crate) fn components(
+    dims: [usize; 3],
+    occupied: impl Fn(usize) -> bool,
+) -> (Vec<u32>, Vec<usize>) {
+    let n = dims.iter().product();
+    let mut component = vec![u32::MAX; n];
+    let mut sizes: Vec<usize> = Vec::new();
+    let mut stack = Vec::new();
+    for seed in 0..n {
+        if !occupied(seed) || component[seed] != u32::MAX {
+            continue;
+        }
+        let id = sizes.len() as u32;
+        let mut size = 0;
+        component[seed] = id;
+        stack.push(seed);
+        while let Some(v) = stack.pop() {
+            size += 1;
+            for w in face_neighbours(v, dims).into_iter().flatten() {
+                if occupied(w) && component[w] == u32::MAX {
+                    component[w] = id;
+                    stack.push(w);
+                }
+            }
+        }
+        sizes.push(size);
+    }
+    (component, sizes)
+}
+
+/// The largest of the components of [`components`] (the first in scan order among equals).
+pub(crate) fn largest_component(sizes: &[usize]) -> Option<u32> {
+    sizes
+        .iter()
+        .enumerate()
+        .max_by_key(|(i, s)| (**s, std::cmp::Reverse(*i)))
+        .map(|(i, _)| i as u32)
 }
 
 /// The up to six face neighbours of voxel `v` (index `i + nx (j + ny k)`) in a grid of

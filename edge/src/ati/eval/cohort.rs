@@ -52,12 +52,7 @@ pub fn load_nifti(
     let config = ImportConfig::default();
     let table = LabelTable::read(labels, kind)?;
     let raw = nifti::read_labels(volume)?;
-    let mut subject = import::volume_subject(id, &raw, &table, &config)?;
-    let model = BodyModel::committed().map_err(|e| EvalError::Subject {
-        subject: id.to_owned(),
-        message: format!("the body model: {e}"),
-    })?;
-    rig::condition_on_rig(&mut subject, &model)?;
+    let subject = conditioned(import::volume_subject(id, &raw, &table, &config)?)?;
     let phantom =
         Phantom::new(raw.resample_isotropic(config.voxel_m), &table).ok_or_else(|| {
             EvalError::Subject {
@@ -71,9 +66,14 @@ pub fn load_nifti(
 /// A real subject from a folder of organ meshes (the HuBMAP library), with its conditioning
 /// skeleton: a training-only subject of the evaluations (no labelled volume to score on).
 pub fn load_meshes(id: &str, dir: &Path) -> Result<Subject, EvalError> {
-    let mut subject = import::mesh_subject(id, dir)?;
+    conditioned(import::mesh_subject(id, dir)?)
+}
+
+/// `subject` with its conditioning skeleton ([`rig::condition_on_rig`], the committed body
+/// model).
+fn conditioned(mut subject: Subject) -> Result<Subject, EvalError> {
     let model = BodyModel::committed().map_err(|e| EvalError::Subject {
-        subject: id.to_owned(),
+        subject: subject.id.clone(),
         message: format!("the body model: {e}"),
     })?;
     rig::condition_on_rig(&mut subject, &model)?;
@@ -96,12 +96,7 @@ pub fn load_segmented_ct(
     let config = ImportConfig::default();
     let mut subject = import::nifti_subject(id, volume, labels, kind, &config)?;
     import::ct_skin(&mut subject, ct, &config)?;
-    let model = BodyModel::committed().map_err(|e| EvalError::Subject {
-        subject: id.to_owned(),
-        message: format!("the body model: {e}"),
-    })?;
-    rig::condition_on_rig(&mut subject, &model)?;
-    Ok(subject)
+    conditioned(subject)
 }
 
 /// The ICRP AM and AF phantoms of `data/anatomy/icrp110`.
