@@ -142,11 +142,7 @@ pub fn condition_on_rig(
         let (lo, hi) = s.bounding_box();
         hi.y - lo.y
     });
-    let fov = if height_m >= MIN_BODY_HEIGHT_M {
-        None
-    } else {
-        partial_field_of_view(subject)
-    };
+    let fov = partial_field_of_view(subject);
     let conditioning = match &subject.skin {
         Some(surface) if height_m >= MIN_BODY_HEIGHT_M || fov.is_some() => {
             let skin = TriMesh::new(&subject.id, surface.vertices(), surface.triangles()).map_err(
@@ -215,24 +211,42 @@ pub fn condition_on_rig(
     Ok(conditioning)
 }
 
-/// The field of view of a skin cut by the faces of its imaged volume, started between the
-/// femoral-head keypoints; `None` when the subject has no imaged volume, its skin is not cut
-/// (under [`MIN_CAP_SHARE`] of its vertices on the caps) or a femoral head is missing or
-/// outside the volume.
+/// Whether `subject`'s skin is a partial field of view: shorter than [`MIN_BODY_HEIGHT_M`]
+/// and cut by the faces of its imaged volume (at least [`MIN_CAP_SHARE`] of its vertices
+/// less than [`CAP_TOLERANCE_M`] inside one of them). Such a skin's extents are those of
+/// the slab, not of the body. A subject without an imaged volume (a mesh library, a virtual
+/// subject) is not.
+pub fn is_partial_field_of_view(subject: &Subject) -> bool {
+    let (Some(skin), Some(faces)) = (subject.skin.as_ref(), subject.imaged.as_ref()) else {
+        return false;
+    };
+    let (lo, hi) = skin.bounding_box();
+    let on_caps = skin
+        .vertices()
+        .iter()
+        .filter(|p| faces.iter().any(|f| f.depth(p) < CAP_TOLERANCE_M))
+        .count();
+    hi.y - lo.y < MIN_BODY_HEIGHT_M
+        && !faces.is_empty()
+        && on_caps as f64 >= MIN_CAP_SHARE * skin.vertices().len() as f64
+}
+
+/// The field of view of a partial-field-of-view skin ([`is_partial_field_of_view`]), started
+/// between the femoral-head keypoints; `None` for any other skin, or when a femoral head is
+/// missing or outside the volume.
 fn partial_field_of_view(subject: &Subject) -> Option<FieldOfView> {
-    let (skin, faces) = (subject.skin.as_ref()?, subject.imaged.as_ref()?);
+    if !is_partial_field_of_view(subject) {
+        return None;
+    }
+    let faces = subject.imaged.as_ref()?;
     let left = subject.skeleton.get(Joint::LeftHip)?;
     let right = subject.skeleton.get(Joint::RightHip)?;
-    // No faces, or the femoral heads outside the volume: no field of view.
-    let fov = FieldOfView::new(
+    FieldOfView::new(
         faces.clone(),
         CAP_TOLERANCE_M,
         nalgebra::center(&left, &right),
     )
-    .ok()?;
-    let on_caps = skin.vertices().iter().filter(|p| !fov.interior(p)).count();
-    let cut = on_caps as f64 >= MIN_CAP_SHARE * skin.vertices().len() as f64;
-    cut.then_some(fov)
+    .ok()
 }
 
 fn partial(skeleton: &Skeleton) -> PartialSkeleton {

@@ -25,9 +25,9 @@
 //!   of `y` on the skin's breadth and depth in 1 cm-thick slabs at the ACS heights
 //!   [`TORSO_LEVELS_M`] (14 features).
 //!
-//!   Both skin-conditioned baselines train only on whole-body skins
-//!   ([`Observation::whole_body`]): a CT's partial field of view (the TotalSegmentator
-//!   example and its virtual subjects) has the extents of its slab, not of its body.
+//!   Both skin-conditioned baselines train only on samples whose real subject's skin is not
+//!   a partial field of view ([`is_partial_field_of_view`]): a CT slab (the TotalSegmentator
+//!   example, and its virtual subjects) has the extents of the slab, not of the body.
 //! * **Generator oracle** (virtual subjects only): the real organ carried by the virtual
 //!   subject's body warp without its own shift and scale draw: the conditional mean of the
 //!   generator given the skeleton, the floor no skeleton-conditioned prior can beat.
@@ -40,7 +40,7 @@ use std::collections::BTreeMap;
 use nalgebra::{DVector, Point3, Vector3};
 use same_schemas::OrganKey;
 
-use crate::ari::cohort::rig::MIN_BODY_HEIGHT_M;
+use crate::ari::cohort::rig::is_partial_field_of_view;
 use crate::ari::cohort::{Subject, Surface};
 use crate::ari::decompose::correspondences;
 use crate::ari::error::AriError;
@@ -101,11 +101,6 @@ pub struct Observation {
     /// Breadth and depth of the skin at each of [`TORSO_LEVELS_M`], metres (0 where the
     /// slab holds no skin).
     pub torso: [f64; 2 * TORSO_LEVELS_M.len()],
-    /// Whether the skin covers the whole body (a superior–inferior extent of at least
-    /// [`MIN_BODY_HEIGHT_M`]); a CT's partial field of view does not, and its extents and
-    /// torso slabs describe the slab, not the body, so the skin-conditioned baselines do not
-    /// train on it.
-    pub whole_body: bool,
 }
 
 impl Observation {
@@ -122,7 +117,6 @@ impl Observation {
         let acs = skeleton.acs();
         let local: Vec<Point3<f64>> = skin.vertices().iter().map(|p| acs.to_local(p)).collect();
         let all = extent(local.iter());
-        let (lo, hi) = skin.bounding_box();
         let mut torso = [0.0; 2 * TORSO_LEVELS_M.len()];
         for (i, y) in TORSO_LEVELS_M.iter().enumerate() {
             let e = extent(local.iter().filter(|p| (p.y - y).abs() <= SLAB_HALF_M));
@@ -133,7 +127,6 @@ impl Observation {
             skeleton,
             habitus: all.into(),
             torso,
-            whole_body: hi.y - lo.y >= MIN_BODY_HEIGHT_M,
         }
     }
 }
@@ -169,7 +162,7 @@ pub struct Prediction {
 struct OrganBaselines {
     organ: OrganKey,
     mean: DynLinearModel,
-    /// The skin-conditioned regressors, `None` when no kept sample has a whole-body skin
+    /// The skin-conditioned regressors, `None` when every kept sample's skin is a slab
     /// (the aorta and the IVC of the shipped data, from a CT's partial field of view only).
     body_shape: Option<DynLinearModel>,
     skin: Option<DynLinearModel>,
@@ -205,6 +198,12 @@ impl Baselines {
         pooling: Pooling,
     ) -> Result<Self, AriError> {
         let ridge = Regression::Ridge { lambda };
+        // Real subjects whose skin, and so their virtual subjects' skins, is a CT slab.
+        let partial: Vec<&str> = subjects
+            .values()
+            .filter(|s| !s.is_synthetic() && is_partial_field_of_view(s))
+            .map(|s| s.id.as_str())
+            .collect();
         let mut organs = Vec::new();
         for o in &registrations.organs {
             let context = |message: String| AriError::Training {
@@ -243,7 +242,7 @@ impl Baselines {
                 }
                 y.push(descriptors(s));
                 none.push(DVector::zeros(0));
-                if obs.whole_body {
+                if !partial.contains(&s.real_subject.as_str()) {
                     y_skin.push(descriptors(s));
                     habitus.push(DVector::from_column_slice(&obs.habitus));
                     torso.push(DVector::from_column_slice(&obs.torso));
@@ -269,7 +268,7 @@ impl Baselines {
 
     /// `method`'s prediction of `organ` for a subject (not [`Method::Oracle`], which needs
     /// the generator: see [`oracle`]). `None` when the fold has no such organ (or, for a
-    /// skin-conditioned method, no whole-body skin with it). `prior` is
+    /// skin-conditioned method, no sample whose skin is not a slab). `prior` is
     /// the prior of [`Method::Same`] or, for [`Method::SamePooled`], its pooled refit.
     pub fn predict(
         &self,
