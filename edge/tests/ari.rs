@@ -36,6 +36,34 @@ fn committed_prior_matches_its_manifest() {
     );
 }
 
+/// The committed prior holds the paper's 11 structures (its "lung" as both lungs); the
+/// aorta and the inferior vena cava, which only the TotalSegmentator example labels, rest on
+/// that one real subject, say so in every `AnatomyState`, and have their template placed on
+/// it (the reference, ICRP AM, lacks them).
+#[test]
+fn committed_prior_holds_every_paper_organ_and_flags_the_single_subject_ones() {
+    let asset = PriorAsset::from_bytes(PRIOR).unwrap();
+    let keys: Vec<&str> = asset.organs.iter().map(|o| o.organ.as_str()).collect();
+    let paper: Vec<OrganKey> = same_edge::ari::recipe::paper_organs();
+    assert_eq!(keys.len(), paper.len(), "{keys:?}");
+    assert!(paper.iter().all(|k| keys.contains(&k.as_str())), "{keys:?}");
+    assert_eq!(asset.reference.subject, "icrp_am");
+    let prior = Prior::committed().unwrap();
+    let organs = prior.instantiate(&ari_support::rest_skeleton(), Options::default());
+    for o in &asset.organs {
+        let single = ["aorta", "inferior_vena_cava"].contains(&o.organ.as_str());
+        let state = organs.iter().find(|s| s.organ == o.organ).unwrap();
+        assert_eq!(state.single_subject_prior, single, "{}", o.organ.as_str());
+        if single {
+            assert_eq!(o.fit.real_subjects, 1);
+            assert_eq!(o.placed_on.as_deref(), Some("totalseg_example"));
+        } else {
+            assert!(o.fit.real_subjects >= 2, "{}", o.organ.as_str());
+            assert_eq!(o.placed_on, None, "{}", o.organ.as_str());
+        }
+    }
+}
+
 #[test]
 fn prior_instantiates_valid_organs_on_the_body_model_fast() {
     let prior = Prior::committed().unwrap();
