@@ -29,6 +29,8 @@ pub struct AriArgs {
     /// Write the Markdown report to this file.
     #[arg(long)]
     pub report: Option<PathBuf>,
+    #[command(flatten)]
+    pub ablation: phantoms::Ablation,
 }
 
 /// Runs `same eval ari`.
@@ -44,7 +46,8 @@ pub fn run_ari(args: &AriArgs) -> anyhow::Result<ExitCode> {
         seed: args.seed,
         ..Protocol::default()
     };
-    let phantoms = phantoms::import(&args.data)?;
+    let mut phantoms = phantoms::import(&args.data)?;
+    phantoms.leave_out(&args.ablation)?;
     let out = run(
         &phantoms.subjects,
         &phantoms.training_only,

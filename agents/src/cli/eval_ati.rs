@@ -28,6 +28,8 @@ pub struct AtiArgs {
     /// Write the Markdown report to this file.
     #[arg(long)]
     pub report: Option<PathBuf>,
+    #[command(flatten)]
+    pub ablation: phantoms::Ablation,
 }
 
 /// Runs `same eval ati`.
@@ -39,7 +41,8 @@ pub fn run(args: &AtiArgs) -> anyhow::Result<ExitCode> {
         seed: args.seed,
         ..Protocol::default()
     };
-    let phantoms = phantoms::import(&args.data)?;
+    let mut phantoms = phantoms::import(&args.data)?;
+    phantoms.leave_out(&args.ablation)?;
     let run = cohort::run(
         &phantoms.subjects,
         &phantoms.training_only,

@@ -23,6 +23,8 @@ pub struct Phantoms {
     pub training_only: Vec<Subject>,
     /// `(file, sha256)` of every input file, relative to the anatomy data folder.
     pub files: Vec<(String, String)>,
+    /// The training-only subjects left out ([`Phantoms::leave_out`]).
+    pub left_out: Vec<String>,
     /// Seconds.
     pub import_s: f64,
 }
@@ -94,13 +96,39 @@ pub fn import(data: &Path) -> anyhow::Result<Phantoms> {
         subjects,
         training_only,
         files,
+        left_out: Vec::new(),
         import_s,
     })
 }
 
+/// A cohort ablation of the evaluations: training-only subjects left out of every prior.
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct Ablation {
+    /// Leave this training-only subject (`hubmap_vh_male`, `totalseg_example`) out of every
+    /// prior; repeatable.
+    #[arg(long = "without", value_name = "SUBJECT")]
+    pub without: Vec<String>,
+}
+
 impl Phantoms {
-    /// The report's provenance: `command` (to which ` --report FILE` is appended when
-    /// given), the input hashes, the committed prior's hash, and the timings since `start`.
+    /// Drops the training-only subjects that `ablation` names (an error for an id that is not
+    /// one of them).
+    pub fn leave_out(&mut self, ablation: &Ablation) -> anyhow::Result<()> {
+        for id in &ablation.without {
+            let before = self.training_only.len();
+            self.training_only.retain(|s| &s.id != id);
+            anyhow::ensure!(
+                self.training_only.len() < before,
+                "--without {id}: not a training-only subject (those are {:?})",
+                self.training_only.iter().map(|s| &s.id).collect::<Vec<_>>()
+            );
+            self.left_out.push(id.clone());
+        }
+        Ok(())
+    }
+
+    /// The report's provenance: `command` (to which ` --without SUBJECT` for each subject
+    /// left out and ` --report FILE` are appended), the input hashes, the committed prior's hash, and the timings since `start`.
     pub fn meta(
         self,
         command: String,
@@ -111,8 +139,13 @@ impl Phantoms {
         let report = report
             .map(|p| format!(" --report {}", p.display()))
             .unwrap_or_default();
+        let without: String = self
+            .left_out
+            .iter()
+            .map(|id| format!(" --without {id}"))
+            .collect();
         Ok(DocumentMeta {
-            command: format!("{command}{report}"),
+            command: format!("{command}{without}{report}"),
             data: self.files,
             committed_prior_sha256: manifest["sha256"].as_str().unwrap_or("?").to_owned(),
             import_s: self.import_s,
@@ -128,4 +161,49 @@ pub fn publish(md: &str, report: Option<&Path>) -> anyhow::Result<()> {
         std::fs::write(path, md).with_context(|| format!("writing {}", path.display()))?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use same_edge::ari::skeleton::PartialSkeleton;
+
+    fn training_only(id: &str) -> Subject {
+        Subject {
+            id: id.into(),
+            derived_from: None,
+            organs: Default::default(),
+            bones: Default::default(),
+            skin: None,
+            imaged: None,
+            skeleton: PartialSkeleton::default(),
+            notes: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn an_ablation_leaves_out_named_training_only_subjects_and_says_so() {
+        let mut p = Phantoms {
+            subjects: Vec::new(),
+            training_only: vec![training_only("hubmap_vh_male"), training_only("totalseg")],
+            files: Vec::new(),
+            left_out: Vec::new(),
+            import_s: 0.0,
+        };
+        let ablation = |ids: &[&str]| Ablation {
+            without: ids.iter().map(|s| s.to_string()).collect(),
+        };
+        let err = p.leave_out(&ablation(&["icrp_am"])).unwrap_err();
+        assert!(
+            err.to_string().contains("not a training-only subject"),
+            "{err}"
+        );
+        p.leave_out(&ablation(&["totalseg"])).unwrap();
+        let ids: Vec<&str> = p.training_only.iter().map(|s| s.id.as_str()).collect();
+        assert_eq!(ids, ["hubmap_vh_male"]);
+        let meta = p
+            .meta("same eval ari".into(), None, Instant::now())
+            .unwrap();
+        assert_eq!(meta.command, "same eval ari --without totalseg");
+    }
 }
