@@ -300,23 +300,18 @@ fn data() -> PathBuf {
 #[test]
 #[ignore = "needs data/anatomy; minutes"]
 fn build_prior_v3() {
-    use same_edge::ari::recipe;
     use same_edge::ari::training::{TrainOptions, train_cohort};
     let options = TrainOptions {
-        manifest: Path::new(env!("CARGO_MANIFEST_DIR")).join("src/ari/cohort/shipped.tsv"),
-        cohort_dir: data(),
-        import: ImportConfig::default(),
-        virtual_per_subject: recipe::VIRTUAL_PER_SUBJECT,
-        seed: recipe::POPULATION_SEED,
-        reference: None,
-        method: recipe::method(),
         sources: vec![
             "data/anatomy/icrp110 AM, AF (ICRP Publication 110)".into(),
             "data/anatomy/hubmap_vh_male (HuBMAP Visible Human male, CC BY 4.0)".into(),
             "data/anatomy/totalsegmentator_example (TotalSegmentator example CT, Apache-2.0)"
                 .into(),
         ],
-        cache_dir: None,
+        ..TrainOptions::recipe(
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("src/ari/cohort/shipped.tsv"),
+            data(),
+        )
     };
     let t = Instant::now();
     let trained = train_cohort(&options, |_| {}).unwrap();

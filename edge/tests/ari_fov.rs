@@ -121,23 +121,15 @@ fn the_totalsegmentator_example_gets_a_skeleton_fitted_to_its_field_of_view() {
 #[test]
 #[ignore = "needs ../shared; minutes"]
 fn the_shipped_cohort_trains_the_aorta_and_the_ivc() {
-    use same_edge::ari::recipe;
     use same_edge::ari::training::{TrainOptions, train_cohort};
     if !data().exists() {
         eprintln!("skipped: no ../shared");
         return;
     }
-    let options = TrainOptions {
-        manifest: Path::new(env!("CARGO_MANIFEST_DIR")).join("src/ari/cohort/shipped.tsv"),
-        cohort_dir: data(),
-        import: ImportConfig::default(),
-        virtual_per_subject: recipe::VIRTUAL_PER_SUBJECT,
-        seed: recipe::POPULATION_SEED,
-        reference: None,
-        method: recipe::method(),
-        sources: Vec::new(),
-        cache_dir: None,
-    };
+    let options = TrainOptions::recipe(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("src/ari/cohort/shipped.tsv"),
+        data(),
+    );
     let t = Instant::now();
     let trained = train_cohort(&options, |_| {}).unwrap();
     eprintln!(

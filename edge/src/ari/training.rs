@@ -51,6 +51,25 @@ pub struct TrainOptions {
     pub cache_dir: Option<PathBuf>,
 }
 
+impl TrainOptions {
+    /// The committed recipe ([`recipe`]: its import, virtual population, seed
+    /// and method; the default reference) on the cohort of `manifest`, without sources or a
+    /// cache.
+    pub fn recipe(manifest: PathBuf, cohort_dir: PathBuf) -> Self {
+        TrainOptions {
+            manifest,
+            cohort_dir,
+            import: ImportConfig::default(),
+            virtual_per_subject: recipe::VIRTUAL_PER_SUBJECT,
+            seed: recipe::POPULATION_SEED,
+            reference: None,
+            method: recipe::method(),
+            sources: Vec::new(),
+            cache_dir: None,
+        }
+    }
+}
+
 /// A step of [`train_cohort`], for progress reporting.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Step {
