@@ -181,19 +181,11 @@ impl EdgeStages {
         if let Some(body) = cached(&self.last_fit.lock().unwrap_or_else(|p| p.into_inner())) {
             return Ok(body);
         }
-        let fitted = fit_observation(&self.model, observation, &FitOptions::default())?;
-        let body = BodyState {
-            schema_version: SCHEMA_VERSION,
-            envelope: observation.envelope.clone(),
-            observation_message: Some(id.clone()),
-            macros: fitted.macros(),
-            rest_rig: fitted.rest_rig(),
-            posed_rig: fitted.posed_rig()?,
-            skin: fitted.skin()?,
-            acs: fitted.acs()?,
-            fit: fitted.quality(),
-            synthetic: observation.synthetic,
-        };
+        let body = fit_observation(&self.model, observation, &FitOptions::default())?.body_state(
+            observation.envelope.clone(),
+            Some(id.clone()),
+            observation.synthetic,
+        )?;
         *self.last_fit.lock().unwrap_or_else(|p| p.into_inner()) = Some((id.clone(), body.clone()));
         Ok(body)
     }

@@ -28,15 +28,15 @@ fn totalseg() -> Option<Subject> {
         return None;
     }
     let config = ImportConfig::default();
-    let mut s = import::nifti_subject(
+    let s = import::segmented_ct_subject(
         "totalseg_example",
         &dir.join("seg.nii.gz"),
         &dir.join("classes.tsv"),
         TableKind::TotalSegmentator,
+        &dir.join("ct.nii.gz"),
         &config,
     )
-    .expect("the TotalSegmentator segmentation");
-    import::ct_skin(&mut s, &dir.join("ct.nii.gz"), &config).expect("the CT's skin");
+    .expect("the TotalSegmentator segmentation and its CT");
     Some(s)
 }
 

@@ -10,8 +10,8 @@ use same_edge::body::BodyModel;
 use same_edge::body::fit::{FitOptions, FittedBody, fit_observation, fit_skin};
 use same_edge::mesh_io::{self, Units};
 use same_schemas::{
-    AssetKind, BedId, BodyObservation, BodyState, Envelope, MessageId, Route, SCHEMA_VERSION,
-    SessionId, SiteId, StageLatency, Validate,
+    AssetKind, BedId, BodyObservation, Envelope, MessageId, Route, SessionId, SiteId, StageLatency,
+    Validate,
 };
 
 use crate::edge_stages::manifest_asset;
@@ -84,18 +84,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         )?]);
     envelope.parents.extend(parent.clone());
     envelope.latencies.push(latency);
-    let body = BodyState {
-        schema_version: SCHEMA_VERSION,
-        envelope,
-        observation_message: parent,
-        macros: fitted.macros(),
-        rest_rig: fitted.rest_rig(),
-        posed_rig: fitted.posed_rig()?,
-        skin: fitted.skin()?,
-        acs: fitted.acs()?,
-        fit: fitted.quality(),
-        synthetic,
-    };
+    let body = fitted.body_state(envelope, parent, synthetic)?;
     body.validate().context("the fitted body")?;
     std::fs::write(&args.out, serde_json::to_vec(&body)?)
         .with_context(|| format!("writing {}", args.out.display()))?;

@@ -128,7 +128,8 @@ impl Phantoms {
     }
 
     /// The report's provenance: `command` (to which ` --without SUBJECT` for each subject
-    /// left out and ` --report FILE` are appended), the input hashes, the committed prior's hash, and the timings since `start`.
+    /// left out and ` --report FILE` are appended), the input hashes, the committed prior's
+    /// hash, and the timings since `start`.
     pub fn meta(
         self,
         command: String,

@@ -134,8 +134,9 @@ pub struct DynLinearModel {
     pub bias: DVector<f64>,
 }
 
-/// The means that centre the data: per sample, the mean it is centred on, and the point
-/// `(x̄, ȳ)` the intercept passes through.
+/// The means that centre the data: per sample, the mean of its group it is centred on, and
+/// the point `(x̄, ȳ)` the intercept passes through, the mean of the group means.
+/// [`Pooling::Pooled`] is one group of every sample.
 struct Centring {
     x: Vec<DVector<f64>>,
     y: Vec<DVector<f64>>,
@@ -143,43 +144,36 @@ struct Centring {
     y_mean: DVector<f64>,
 }
 
-fn mean(v: &[&DVector<f64>], len: usize) -> DVector<f64> {
-    v.iter().fold(DVector::zeros(len), |a, b| a + *b) / v.len().max(1) as f64
+fn mean<'a>(v: impl Iterator<Item = &'a DVector<f64>>, len: usize) -> DVector<f64> {
+    let (sum, n) = v.fold((DVector::zeros(len), 0usize), |(a, n), b| (a + b, n + 1));
+    sum / n.max(1) as f64
 }
 
 fn centring(x: &[DVector<f64>], y: &[DVector<f64>], groups: &[&str], pooling: Pooling) -> Centring {
     let (p, q) = (x[0].len(), y[0].len());
-    match pooling {
-        Pooling::Pooled => {
-            let x_mean = mean(&x.iter().collect::<Vec<_>>(), p);
-            let y_mean = mean(&y.iter().collect::<Vec<_>>(), q);
-            Centring {
-                x: vec![x_mean.clone(); x.len()],
-                y: vec![y_mean.clone(); y.len()],
-                x_mean,
-                y_mean,
-            }
-        }
-        Pooling::WithinSubject => {
-            let mut names: Vec<&str> = groups.to_vec();
-            names.sort_unstable();
-            names.dedup();
-            let of = |g: &str| -> (DVector<f64>, DVector<f64>) {
-                let members: Vec<usize> = (0..x.len()).filter(|&i| groups[i] == g).collect();
-                (
-                    mean(&members.iter().map(|&i| &x[i]).collect::<Vec<_>>(), p),
-                    mean(&members.iter().map(|&i| &y[i]).collect::<Vec<_>>(), q),
-                )
-            };
-            let means: Vec<(DVector<f64>, DVector<f64>)> = names.iter().map(|g| of(g)).collect();
-            let index = |g: &str| names.binary_search(&g).unwrap_or(0);
-            Centring {
-                x: groups.iter().map(|g| means[index(g)].0.clone()).collect(),
-                y: groups.iter().map(|g| means[index(g)].1.clone()).collect(),
-                x_mean: mean(&means.iter().map(|m| &m.0).collect::<Vec<_>>(), p),
-                y_mean: mean(&means.iter().map(|m| &m.1).collect::<Vec<_>>(), q),
-            }
-        }
+    let group = |i: usize| match pooling {
+        Pooling::Pooled => "",
+        Pooling::WithinSubject => groups[i],
+    };
+    let mut names: Vec<&str> = (0..x.len()).map(group).collect();
+    names.sort_unstable();
+    names.dedup();
+    let means: Vec<(DVector<f64>, DVector<f64>)> = names
+        .iter()
+        .map(|&g| {
+            let members = || (0..x.len()).filter(move |&i| group(i) == g);
+            (
+                mean(members().map(|i| &x[i]), p),
+                mean(members().map(|i| &y[i]), q),
+            )
+        })
+        .collect();
+    let of = |i: usize| &means[names.binary_search(&group(i)).unwrap_or(0)];
+    Centring {
+        x: (0..x.len()).map(|i| of(i).0.clone()).collect(),
+        y: (0..y.len()).map(|i| of(i).1.clone()).collect(),
+        x_mean: mean(means.iter().map(|m| &m.0), p),
+        y_mean: mean(means.iter().map(|m| &m.1), q),
     }
 }
 

@@ -2,6 +2,7 @@
 //! model's rest rig (a **synthetic** body: male macros, the rest at ½), in `world`.
 
 use same_edge::ari::Skeleton;
+use same_edge::body::fit::default_macros;
 use same_edge::body::{BodyModel, JointTransform};
 use same_schemas::{Frame, MacroParameters};
 
@@ -9,11 +10,7 @@ pub fn rest_skeleton() -> Skeleton {
     let model = BodyModel::committed().expect("committed body model");
     let macros = MacroParameters {
         gender: 1.0,
-        age: 0.5,
-        muscle: 0.5,
-        weight: 0.5,
-        height: 0.5,
-        proportions: 0.5,
+        ..default_macros()
     };
     let shaped = model.shape(&macros).expect("valid macros");
     Skeleton::from_rig(&shaped.rest_rig(Frame::World, &JointTransform::identity()))

@@ -9,7 +9,7 @@
 //! | `path` | the `.nii`/`.nii.gz` label map, or the mesh folder; relative to the directory |
 //! | `labels` | `nifti`: the label table (`id`, `group`[, `name`] columns); `meshes`: `-` |
 //! | `table` | `nifti`: `icrp` or `totalsegmentator` (how organ names are read); `meshes`: `-` |
-//! | `ct` (optional column) | `nifti` without a labelled body: the CT the skin is taken from ([`import::ct_skin`]); else `-` |
+//! | `ct` (optional column) | `nifti` without a labelled body: the CT the skin is taken from ([`import::segmented_ct_subject`]); else `-` |
 //!
 //! Lines starting with `#` are comments. Every subject is imported into the *cohort frame*:
 //! metres, the scanner's (or library's) own origin, with body axes +x the subject's left,
@@ -241,13 +241,12 @@ impl CohortManifest {
                     labels,
                     table,
                     ct,
-                } => {
-                    let mut s = import::nifti_subject(id, volume, labels, *table, config)?;
-                    if let Some(ct) = ct {
-                        import::ct_skin(&mut s, ct, config)?;
+                } => match ct {
+                    Some(ct) => {
+                        import::segmented_ct_subject(id, volume, labels, *table, ct, config)
                     }
-                    Ok(s)
-                }
+                    None => import::nifti_subject(id, volume, labels, *table, config),
+                },
                 SubjectSource::Meshes { dir } => import::mesh_subject(id, dir),
             })
             .collect()

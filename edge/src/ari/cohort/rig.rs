@@ -270,6 +270,16 @@ mod tests {
     use crate::body::fit::{CutPlane, default_macros};
     use crate::body::{JointTransform, Pose};
 
+    /// The skin vertices of `model`'s default body at rest and that body's rig skeleton.
+    fn default_body(model: &BodyModel) -> (Vec<Point3<f64>>, Skeleton) {
+        let shaped = model.shape(&default_macros()).expect("shape");
+        let posed = shaped
+            .pose(&Pose::rest(model.joint_count(), JointTransform::identity()))
+            .expect("pose");
+        let truth = Skeleton::from_rig(&posed.rig()).expect("skeleton");
+        (posed.skin().to_vec(), truth)
+    }
+
     fn subject(vertices: Vec<Point3<f64>>, triangles: Vec<[u32; 3]>) -> Subject {
         Subject {
             id: "s".into(),
@@ -286,12 +296,8 @@ mod tests {
     #[test]
     fn a_body_model_skin_gives_back_its_own_rig() {
         let model = BodyModel::committed().expect("model");
-        let shaped = model.shape(&default_macros()).expect("shape");
-        let posed = shaped
-            .pose(&Pose::rest(model.joint_count(), JointTransform::identity()))
-            .expect("pose");
-        let truth = Skeleton::from_rig(&posed.rig()).expect("skeleton");
-        let mut s = subject(posed.skin().to_vec(), model.skin_triangles().to_vec());
+        let (skin, truth) = default_body(&model);
+        let mut s = subject(skin, model.skin_triangles().to_vec());
         // A bone keypoint 3 cm from the rig's left hip is reported, not used.
         s.skeleton.set(
             Joint::LeftHip,
@@ -364,15 +370,11 @@ mod tests {
         // Synthetic: the default body cut to an abdominal slab, closed by caps, in a box
         // whose superior and inferior faces are the slab's.
         let model = BodyModel::committed().expect("model");
-        let shaped = model.shape(&default_macros()).expect("shape");
-        let posed = shaped
-            .pose(&Pose::rest(model.joint_count(), JointTransform::identity()))
-            .expect("pose");
-        let truth = Skeleton::from_rig(&posed.rig()).expect("skeleton");
+        let (skin, truth) = default_body(&model);
         let mid = truth.joint(Joint::MidHip);
         let (lo, hi) = (mid.y - 0.10, mid.y + 0.32);
         let (vertices, triangles) = crate::body::fit::field_of_view::test_support::slab_skin(
-            posed.skin(),
+            &skin,
             model.skin_triangles(),
             lo,
             hi,

@@ -292,8 +292,8 @@ fn evaluate_subject(
 }
 
 /// Runs the protocol on `reals` (each with its phantom, scored); `training_only` are real
-/// subjects that are not scored (the HuBMAP male, the TotalSegmentator example) that, with their virtual subjects, train
-/// every prior but are not scored. `progress` is told each step.
+/// subjects (the HuBMAP male, the TotalSegmentator example) that, with their virtual
+/// subjects, train every prior but are not scored. `progress` is told each step.
 pub fn run(
     reals: &[RealSubject],
     training_only: &[Subject],

@@ -13,7 +13,7 @@
 //! be those of the visible part ([`truncated_faces`]). The aorta and the inferior vena cava
 //! ([`OPEN_ENDED`]) leave every field of view and are kept: they are the segment inside it.
 //! A label table without a body (TotalSegmentator) can take its skin from the CT itself
-//! ([`ct_skin`], [`ct_body`]).
+//! ([`segmented_ct_subject`], [`ct_body`]).
 
 pub mod ct_body;
 pub mod keypoints;
@@ -129,12 +129,42 @@ pub fn nifti_subject(
     volume_subject(id, &raw, &table, config)
 }
 
+/// Imports a subject from a segmentation that labels organs only and the CT it segments
+/// (`ct_path`, integer Hounsfield units): [`nifti_subject`] with the skin of the CT's body
+/// ([`ct_body`]: above [`ct_body::BODY_HU`], holes filled, the table opened away), meshed as
+/// a labelled body is, and the CT's box as the imaged box.
+pub fn segmented_ct_subject(
+    id: &str,
+    volume_path: &Path,
+    table_path: &Path,
+    kind: TableKind,
+    ct_path: &Path,
+    config: &ImportConfig,
+) -> Result<Subject, AriError> {
+    let table = LabelTable::read(table_path, kind)?;
+    let raw = nifti::read_labels(volume_path)?;
+    let body = ct_body::body_mask(&nifti::read_ct_above(ct_path, ct_body::BODY_HU)?);
+    subject_of(id, &raw, &table, Some(&body), config)
+}
+
 /// Imports a subject from a label volume (in the cohort frame, any voxel size) and its table:
 /// the recipe of [`nifti_subject`] after reading.
 pub fn volume_subject(
     id: &str,
     raw: &LabelVolume,
     table: &LabelTable,
+    config: &ImportConfig,
+) -> Result<Subject, AriError> {
+    subject_of(id, raw, table, None, config)
+}
+
+/// The import recipe; the skin is meshed from `body` (a CT's body mask) when given, else from
+/// the labelled body, if the table labels one.
+fn subject_of(
+    id: &str,
+    raw: &LabelVolume,
+    table: &LabelTable,
+    body: Option<&LabelVolume>,
     config: &ImportConfig,
 ) -> Result<Subject, AriError> {
     let volume = raw.resample_isotropic(config.voxel_m);
@@ -147,16 +177,23 @@ pub fn volume_subject(
     };
     let mut notes = Vec::new();
     let mut organs = BTreeMap::new();
-    for (organ, ids) in &table.organs {
+    let cut_off = |name: &str, ids: &[u16]| {
         let cut = truncated_faces(raw, ids);
-        if !cut.is_empty() && !OPEN_ENDED.contains(&organ.as_str()) {
-            notes.push(format!(
-                "{}: cut off by the field of view (its label reaches the {} edge of the \
+        (!cut.is_empty()).then(|| {
+            format!(
+                "{name}: cut off by the field of view (its label reaches the {} edge of the \
                  volume), not imported",
-                organ.as_str(),
                 cut.join(" and ")
-            ));
-            continue;
+            )
+        })
+    };
+    for (organ, ids) in &table.organs {
+        // A long vessel always leaves the field of view: its segment inside is kept.
+        if !OPEN_ENDED.contains(&organ.as_str()) {
+            if let Some(note) = cut_off(organ.as_str(), ids) {
+                notes.push(note);
+                continue;
+            }
         }
         match mesh_structure(&volume, ids, &organ_meshing) {
             Some(s) => {
@@ -171,24 +208,28 @@ pub fn volume_subject(
     }
     let mut bones = BTreeMap::new();
     for (bone, ids) in &table.bones {
-        let cut = truncated_faces(raw, ids);
-        if !cut.is_empty() {
-            notes.push(format!(
-                "{bone}: cut off by the field of view (its label reaches the {} edge of the \
-                 volume), not imported",
-                cut.join(" and ")
-            ));
+        if let Some(note) = cut_off(bone, ids) {
+            notes.push(note);
             continue;
         }
         if let Some(s) = mesh_structure(&volume, ids, &organ_meshing) {
             bones.insert((*bone).to_owned(), s);
         }
     }
-    let skin = if table.labels_body {
-        Some(mesh_skin(id, raw, config)?)
-    } else {
-        notes.push("skin: the label table does not label the whole body".into());
-        None
+    let (skin, imaged) = match body {
+        Some(body) => {
+            notes.push(format!(
+                "skin: the body of the CT (above {} HU, holes filled per slice, the table \
+                 opened away)",
+                ct_body::BODY_HU
+            ));
+            (Some(mesh_skin(id, body, config)?), body.faces())
+        }
+        None if table.labels_body => (Some(mesh_skin(id, raw, config)?), raw.faces()),
+        None => {
+            notes.push("skin: the label table does not label the whole body".into());
+            (None, raw.faces())
+        }
     };
     let skeleton = keypoints::from_labels(&volume, table);
     Ok(Subject {
@@ -197,7 +238,7 @@ pub fn volume_subject(
         organs,
         bones,
         skin,
-        imaged: raw.faces(),
+        imaged,
         skeleton,
         notes,
     })
@@ -253,28 +294,6 @@ fn mesh_skin(id: &str, body: &LabelVolume, config: &ImportConfig) -> Result<Surf
     })?;
     check_skin(id, &skin)?;
     Ok(skin)
-}
-
-/// Gives `subject` (imported from a segmentation without a body) the skin of its CT
-/// `ct_path` ([`ct_body`]: above [`ct_body::BODY_HU`], holes filled, the table opened away),
-/// meshed as a labelled body is, and the CT's box as the imaged box.
-pub fn ct_skin(
-    subject: &mut Subject,
-    ct_path: &Path,
-    config: &ImportConfig,
-) -> Result<(), AriError> {
-    let above = nifti::read_ct_above(ct_path, ct_body::BODY_HU)?;
-    let body = ct_body::body_mask(&above);
-    subject.skin = Some(mesh_skin(&subject.id, &body, config)?);
-    subject.imaged = body.faces();
-    subject
-        .notes
-        .retain(|n| !n.starts_with("skin: the label table does not label the whole body"));
-    subject.notes.push(format!(
-        "skin: the body of the CT (above {} HU, holes filled per slice, the table opened away)",
-        ct_body::BODY_HU
-    ));
-    Ok(())
 }
 
 /// Imports a subject from a folder of organ meshes named as in the HuBMAP library

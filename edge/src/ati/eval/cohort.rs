@@ -81,7 +81,7 @@ fn conditioned(mut subject: Subject) -> Result<Subject, EvalError> {
 }
 
 /// A real subject from a segmentation that labels organs only and the CT it segments (the
-/// TotalSegmentator example), its skin taken from the CT ([`import::ct_skin`]) and its
+/// TotalSegmentator example), its skin taken from the CT ([`import::segmented_ct_subject`]) and its
 /// conditioning skeleton fitted to that partial field of view: a training-only subject of
 /// the evaluations. Its skeleton outside the field of view (above T11 for the example) is
 /// extrapolated by the body model, so scoring on it would measure the body fit, not the
@@ -94,9 +94,9 @@ pub fn load_segmented_ct(
     ct: &Path,
 ) -> Result<Subject, EvalError> {
     let config = ImportConfig::default();
-    let mut subject = import::nifti_subject(id, volume, labels, kind, &config)?;
-    import::ct_skin(&mut subject, ct, &config)?;
-    conditioned(subject)
+    conditioned(import::segmented_ct_subject(
+        id, volume, labels, kind, ct, &config,
+    )?)
 }
 
 /// The ICRP AM and AF phantoms of `data/anatomy/icrp110`.

@@ -1,7 +1,10 @@
 //! The fitted body and the `BodyState` parts it produces.
 
 use nalgebra::{Point3, Vector3};
-use same_schemas::{FitQuality, Frame, MacroParameters, Mesh, Rig, Transform};
+use same_schemas::{
+    BodyState, Envelope, FitQuality, Frame, MacroParameters, Mesh, MessageId, Rig, SCHEMA_VERSION,
+    Transform,
+};
 
 use super::FitError;
 use crate::body::{Acs, BodyModel, Pose, PosedBody, ShapedBody, acs};
@@ -103,20 +106,47 @@ impl<'m> FittedBody<'m> {
 
     /// The posed skin in `world`, with outward unit normals.
     pub fn skin(&self) -> Result<Mesh, FitError> {
-        let posed = self.posed()?;
+        Ok(self.skin_mesh(&self.posed()?))
+    }
+
+    fn skin_mesh(&self, posed: &PosedBody<'_>) -> Mesh {
         let triangles = self.shaped.model().skin_triangles();
         let normals = vertex_normals(posed.skin(), triangles);
         let f32x3 = |v: &Vector3<f64>| [v.x as f32, v.y as f32, v.z as f32];
-        Ok(Mesh {
+        Mesh {
             frame: Frame::World,
             vertices: posed.skin().iter().map(|p| f32x3(&p.coords)).collect(),
             triangles: triangles.to_vec(),
             normals: Some(normals.iter().map(f32x3).collect()),
-        })
+        }
     }
 
     /// The ACS of the posed rig: `body` in `world`.
     pub fn acs(&self) -> Result<Transform, FitError> {
         Ok(Acs::from_rig(&self.posed_rig()?)?.to_transform())
+    }
+
+    /// The fit as a `BodyState` message with `envelope`, fitted to the observation message
+    /// `observation` (if any), labelled `synthetic` as its input was; the body is posed once.
+    pub fn body_state(
+        &self,
+        envelope: Envelope,
+        observation: Option<MessageId>,
+        synthetic: bool,
+    ) -> Result<BodyState, FitError> {
+        let posed = self.posed()?;
+        let posed_rig = posed.rig();
+        Ok(BodyState {
+            schema_version: SCHEMA_VERSION,
+            envelope,
+            observation_message: observation,
+            macros: self.macros(),
+            rest_rig: self.rest_rig(),
+            acs: Acs::from_rig(&posed_rig)?.to_transform(),
+            posed_rig,
+            skin: self.skin_mesh(&posed),
+            fit: self.quality(),
+            synthetic,
+        })
     }
 }
