@@ -109,6 +109,14 @@ impl ValidationError {
 /// Why a payload could not be turned into a valid message.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum DecodeError {
+    /// The payload is longer than its kind's limit ([`crate::limits::max_payload_bytes`]); it
+    /// was refused before parsing.
+    #[error("{kind} payload is {len} bytes long, more than the limit of {max}: not parsed")]
+    TooLarge {
+        kind: &'static str,
+        len: usize,
+        max: usize,
+    },
     /// The bytes are not JSON, or the JSON does not have the message's shape.
     #[error("malformed {kind} message at `{field}`: {message}")]
     Malformed {
@@ -128,6 +136,7 @@ impl DecodeError {
     /// The field that failed, as a dotted path.
     pub fn field(&self) -> String {
         match self {
+            DecodeError::TooLarge { .. } => "<root>".to_owned(),
             DecodeError::Malformed { field, .. } => field.clone(),
             DecodeError::Invalid { error, .. } => error.field(),
         }

@@ -392,6 +392,8 @@ pub fn example(kind: MessageKind, route: &Route) -> AnyMessage {
             recorder_present: Some(true),
             cloud_present: None,
             warnings: Vec::new(),
+            rejected: 3,
+            suppressed_reports: 1,
             uptime_s: 12.5,
         }
         .into(),
@@ -404,6 +406,7 @@ pub fn example(kind: MessageKind, route: &Route) -> AnyMessage {
             field: Some("keypoints_3d[0].position[2]".into()),
             stage: None,
             text: "field `keypoints_3d[0].position[2]`: value is not finite".into(),
+            suppressed: 1,
         }
         .into(),
     }

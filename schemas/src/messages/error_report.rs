@@ -14,6 +14,9 @@ use crate::validate::{self, Validate};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum ErrorCause {
+    /// The payload is longer than its kind's limit (`schemas::limits::max_payload_bytes`);
+    /// it was refused unparsed.
+    TooLarge,
     /// The payload is not JSON or does not have the message's shape.
     Malformed,
     /// The message breaks a rule of its schema.
@@ -53,6 +56,15 @@ pub struct ErrorReport {
     pub stage: Option<String>,
     /// A human-readable account.
     pub text: String,
+    /// How many reports the producer's rate limiter suppressed since its previous published
+    /// report (of any subscription, kind and cause): rejected inputs that were counted and
+    /// logged but not reported one by one. 0 (and absent) when none were.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub suppressed: u64,
+}
+
+fn is_zero(n: &u64) -> bool {
+    *n == 0
 }
 
 impl ErrorReport {
@@ -97,6 +109,7 @@ impl ErrorReport {
             field: None,
             stage: None,
             text,
+            suppressed: 0,
         }
     }
 
@@ -104,6 +117,13 @@ impl ErrorReport {
     #[must_use]
     pub fn on_key(mut self, key: &str) -> Self {
         self.key = Some(key.to_owned());
+        self
+    }
+
+    /// Carries the count of reports suppressed since the previous one (see `suppressed`).
+    #[must_use]
+    pub fn with_suppressed(mut self, suppressed: u64) -> Self {
+        self.suppressed = suppressed;
         self
     }
 
@@ -121,6 +141,15 @@ impl ErrorReport {
         self
     }
 
+    /// The cause a report about the decode failure `err` names.
+    pub fn cause_of(err: &DecodeError) -> ErrorCause {
+        match err {
+            DecodeError::TooLarge { .. } => ErrorCause::TooLarge,
+            DecodeError::Malformed { .. } => ErrorCause::Malformed,
+            DecodeError::Invalid { .. } => ErrorCause::Invalid,
+        }
+    }
+
     /// An error report for a payload that could not be decoded.
     pub fn from_decode(
         envelope: Envelope,
@@ -128,10 +157,7 @@ impl ErrorReport {
         message_id: Option<MessageId>,
         err: &DecodeError,
     ) -> Self {
-        let cause = match err {
-            DecodeError::Malformed { .. } => ErrorCause::Malformed,
-            DecodeError::Invalid { .. } => ErrorCause::Invalid,
-        };
+        let cause = Self::cause_of(err);
         Self {
             key,
             message_id,

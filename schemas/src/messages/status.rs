@@ -76,6 +76,14 @@ pub struct AgentStatus {
     pub cloud_present: Option<bool>,
     #[serde(default)]
     pub warnings: Vec<String>,
+    /// Payloads its subscribers rejected at the bus boundary since it started: too large,
+    /// malformed or invalid, or dropped from a full subscriber queue.
+    #[serde(default)]
+    pub rejected: u64,
+    /// Error reports about rejected payloads that its rate limiter suppressed since it
+    /// started (each later report's `suppressed` says how many since the one before).
+    #[serde(default)]
+    pub suppressed_reports: u64,
     /// Seconds since the agent started.
     pub uptime_s: f64,
 }
