@@ -1,22 +1,29 @@
 //! Typed publish and subscribe over Zenoh.
 //!
-//! Publishing validates and encodes; subscribing decodes and validates. A malformed or
-//! invalid payload never reaches the handler and never kills the subscriber: it becomes an
-//! `ErrorReport` on the error key of the payload's session (or `same/v1/_/_/_/error` when its
-//! key is not a SAMe key) and a log line.
+//! Publishing validates and encodes; subscribing decodes and validates. A payload longer than
+//! its kind's limit (`same_schemas::limits::max_payload_bytes`, checked before any parse),
+//! malformed or invalid never reaches the handler and never kills the subscriber: it becomes
+//! an `ErrorReport` on the error key of the payload's session (or `same/v1/_/_/_/error` when
+//! its key is not a SAMe key) and a log line.
 //!
-//! Every subscriber has a bounded queue of [`SUBSCRIBER_QUEUE`] samples between Zenoh and its
-//! reader. A reader that falls behind never blocks the session (which would stall every other
-//! subscriber and queryable on it, and back-pressure the router): a sample that finds the
-//! queue full is dropped, and the drop is published as a `busy` `ErrorReport` about that
-//! message, on its session's error key, and counted ([`Bus::overflowed`]). So nothing is lost
-//! silently, and memory stays bounded under any flood. How samples travel to the queue is
-//! [`super::qos`]'s table.
+//! Every subscriber has a bounded queue of [`SUBSCRIBER_QUEUE`] messages between Zenoh and its
+//! reader. Samples are size-checked and decoded in the Zenoh callback, before the queue, so
+//! only valid messages are queued: a flood of invalid payloads never fills it, and a valid
+//! message never waits behind one. A reader that falls behind never blocks the session (which
+//! would stall every other subscriber and queryable on it, and back-pressure the router): a
+//! message that finds the queue full is dropped, and the drop is published as a `busy`
+//! `ErrorReport` about that message, on its session's error key, and counted
+//! ([`Bus::overflowed`]). So nothing is lost silently, and memory stays bounded under any
+//! flood. How samples travel to the queue is [`super::qos`]'s table.
+//!
+//! Reports about rejected input go through the bus's [`ReportLimiter`] (see
+//! [`super::report_limit`]): a flood is not echoed one for one; what is suppressed is counted
+//! ([`Bus::suppressed_reports`]) and carried in the next report's `suppressed` field.
 
 use std::marker::PhantomData;
-use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::time::Duration;
+use std::sync::{Arc, Mutex, PoisonError};
+use std::time::{Duration, Instant};
 
 use same_schemas::{
     BedId, Decoded, Envelope, ErrorReport, KeyFilter, Message, MessageId, MessageKey, MessageKind,
@@ -33,11 +40,12 @@ use zenoh_ext::{
 };
 
 use super::qos;
+use super::report_limit::{ReportKey, ReportLimiter, ReportLimits, Verdict};
 
 /// Heartbeat period of advanced publishers, which lets subscribers detect missed samples.
 const HEARTBEAT: Duration = Duration::from_millis(500);
 
-/// Samples a subscriber holds for its reader before it drops (and reports) new ones.
+/// Decoded messages a subscriber holds for its reader before it drops (and reports) new ones.
 pub const SUBSCRIBER_QUEUE: usize = 1024;
 
 /// Why a publish or a declaration failed.
@@ -83,6 +91,9 @@ pub struct Bus {
     producer: Producer,
     rejected: Arc<AtomicU64>,
     overflowed: Arc<AtomicU64>,
+    reports: Arc<Mutex<ReportLimiter>>,
+    /// The origin of the limiter's monotonic clock.
+    started: Instant,
 }
 
 impl Bus {
@@ -93,7 +104,49 @@ impl Bus {
             producer,
             rejected: Arc::new(AtomicU64::new(0)),
             overflowed: Arc::new(AtomicU64::new(0)),
+            reports: Arc::new(Mutex::new(ReportLimiter::new(ReportLimits::default()))),
+            started: Instant::now(),
         }
+    }
+
+    /// The same bus with other rates for its reports about rejected input (for every clone
+    /// made after this call).
+    #[must_use]
+    pub fn with_report_limits(mut self, limits: ReportLimits) -> Self {
+        self.reports = Arc::new(Mutex::new(ReportLimiter::new(limits)));
+        self
+    }
+
+    /// The rates of the bus's reports about rejected input.
+    pub fn report_limits(&self) -> ReportLimits {
+        self.limiter().limits()
+    }
+
+    /// How many reports about rejected input the limiter suppressed (counted, logged at
+    /// debug level, not published).
+    pub fn suppressed_reports(&self) -> u64 {
+        self.limiter().suppressed_total()
+    }
+
+    fn limiter(&self) -> std::sync::MutexGuard<'_, ReportLimiter> {
+        self.reports.lock().unwrap_or_else(PoisonError::into_inner)
+    }
+
+    /// Asks the limiter about a report on rejected input, received by the subscription (or
+    /// query) `subscription` on a key of `kind`.
+    fn admit(
+        &self,
+        subscription: &str,
+        kind: Option<MessageKind>,
+        cause: same_schemas::ErrorCause,
+    ) -> Verdict {
+        let key = ReportKey {
+            subscription: subscription.to_owned(),
+            kind,
+            cause,
+        };
+        let now = self.started.elapsed();
+        self.limiter().admit(&key, now)
     }
 
     /// The underlying session.
@@ -122,13 +175,14 @@ impl Bus {
         ErrorReport::answering(input, self.producer.clone(), cause, text)
     }
 
-    /// How many payloads this bus's subscribers have rejected.
+    /// How many payloads this bus's subscribers have rejected (too large, malformed or
+    /// invalid).
     pub fn rejected(&self) -> u64 {
         self.rejected.load(Ordering::Relaxed)
     }
 
-    /// How many samples this bus's subscribers have dropped because their reader was
-    /// [`SUBSCRIBER_QUEUE`] samples behind (each one reported).
+    /// How many messages this bus's subscribers have dropped because their reader was
+    /// [`SUBSCRIBER_QUEUE`] messages behind (each one reported, within the report limits).
     pub fn overflowed(&self) -> u64 {
         self.overflowed.load(Ordering::Relaxed)
     }
@@ -203,36 +257,42 @@ impl Bus {
         &self,
         keyexpr: &str,
     ) -> Result<TypedSubscriber<T>, BusError> {
-        let (sub, samples) = self.declare_queued(keyexpr).await?;
-        Ok(TypedSubscriber {
-            _source: Source::Plain(sub),
-            samples,
-            bus: self.clone(),
-            _message: PhantomData,
-        })
-    }
-
-    /// A plain subscriber on `keyexpr` feeding a bounded queue, and the queue's reading end.
-    async fn declare_queued(
-        &self,
-        keyexpr: &str,
-    ) -> Result<(Subscriber<()>, tokio::sync::Mutex<mpsc::Receiver<Sample>>), BusError> {
-        let (queue, rx) = self.queue(keyexpr);
+        let (queue, rx) = self.queue::<T>(keyexpr);
         let sub = self
             .session
             .declare_subscriber(keyexpr)
             .callback(queue)
             .await
             .map_err(zenoh_err("declare subscriber", keyexpr))?;
-        Ok((sub, tokio::sync::Mutex::new(rx)))
+        Ok(TypedSubscriber {
+            _source: Source::Plain(sub),
+            messages: tokio::sync::Mutex::new(rx),
+        })
     }
 
-    /// Subscribes to raw payloads on any key expression: for CDR from a ROS 2 bridge.
+    /// Subscribes to raw payloads on any key expression: for CDR from a ROS 2 bridge, whose
+    /// decoders bound what they read. The queue holds [`SUBSCRIBER_QUEUE`] samples; a sample
+    /// that finds it full is dropped, counted and logged (these keys are not SAMe keys, whose
+    /// error keys a report would go to).
     pub async fn subscribe_raw(&self, keyexpr: &str) -> Result<RawSubscriber, BusError> {
-        let (sub, samples) = self.declare_queued(keyexpr).await?;
+        let (tx, rx) = mpsc::channel::<Sample>(SUBSCRIBER_QUEUE);
+        let overflowed = self.overflowed.clone();
+        let filter = keyexpr.to_owned();
+        let sub = self
+            .session
+            .declare_subscriber(keyexpr)
+            .callback(move |sample: Sample| {
+                if let Err(mpsc::error::TrySendError::Full(sample)) = tx.try_send(sample) {
+                    overflowed.fetch_add(1, Ordering::Relaxed);
+                    let key = sample.key_expr().as_str();
+                    tracing::warn!(key, filter, "raw subscriber queue full: sample dropped");
+                }
+            })
+            .await
+            .map_err(zenoh_err("declare subscriber", keyexpr))?;
         Ok(RawSubscriber {
             _source: sub,
-            samples,
+            samples: tokio::sync::Mutex::new(rx),
         })
     }
 
@@ -244,7 +304,7 @@ impl Bus {
         filter: &KeyFilter,
     ) -> Result<TypedSubscriber<T>, BusError> {
         let k = filter.to_string();
-        let (queue, rx) = self.queue(&k);
+        let (queue, rx) = self.queue::<T>(&k);
         let sub = self
             .session
             .declare_subscriber(k.clone())
@@ -256,9 +316,7 @@ impl Bus {
             .map_err(zenoh_err("declare advanced subscriber", &k))?;
         Ok(TypedSubscriber {
             _source: Source::Advanced(sub),
-            samples: tokio::sync::Mutex::new(rx),
-            bus: self.clone(),
-            _message: PhantomData,
+            messages: tokio::sync::Mutex::new(rx),
         })
     }
 
@@ -286,7 +344,11 @@ impl Bus {
                     message,
                     zenoh_time_ns: zenoh_time_ns(sample),
                 }),
-                Err(err) => self.report_decode_error(&key, &bytes, &err).await,
+                Err(err) => {
+                    if let Some(report) = self.reject(keyexpr, &key, &bytes, &err) {
+                        self.publish_report(&report).await;
+                    }
+                }
             }
         }
         Ok(out)
@@ -318,24 +380,52 @@ impl Bus {
         Ok(None)
     }
 
-    /// Publishes an `ErrorReport` about a payload received on `key` that failed to decode.
-    pub async fn report_decode_error(
+    /// Counts a payload received on `key` by `subscription` that failed to decode, and
+    /// returns the `ErrorReport` to publish about it, or `None` when the limiter suppresses
+    /// it. Synchronous and cheap when suppressed (nothing of the payload is read again), so
+    /// that the Zenoh callback can call it under a flood.
+    pub fn reject(
         &self,
+        subscription: &str,
         key: &str,
         bytes: &[u8],
         err: &same_schemas::DecodeError,
-    ) {
+    ) -> Option<ErrorReport> {
         self.rejected.fetch_add(1, Ordering::Relaxed);
+        let kind = MessageKey::parse(key).ok().map(|k| k.kind);
+        let cause = ErrorReport::cause_of(err);
+        let Verdict::Publish { suppressed } = self.admit(subscription, kind, cause) else {
+            tracing::debug!(key, "rejected payload, report suppressed: {err}");
+            return None;
+        };
         let (envelope, offending) = self.envelope_about(key, bytes);
-        let report = ErrorReport::from_decode(envelope, Some(key.to_owned()), offending, err);
+        let report = ErrorReport::from_decode(envelope, Some(key.to_owned()), offending, err)
+            .with_suppressed(suppressed);
         tracing::warn!(
             key,
             field = report.field.as_deref().unwrap_or(""),
+            suppressed,
             "rejected payload: {}",
             report.text
         );
-        if let Err(e) = self.publish(&report).await {
+        Some(report)
+    }
+
+    /// Publishes an error report, logging a failure.
+    async fn publish_report(&self, report: &ErrorReport) {
+        if let Err(e) = self.publish(report).await {
             tracing::error!("could not publish the error report: {e}");
+        }
+    }
+
+    /// Publishes `report` on `runtime` without waiting (from a Zenoh callback).
+    fn spawn_report(&self, runtime: Option<&tokio::runtime::Handle>, report: ErrorReport) {
+        match runtime {
+            Some(runtime) => {
+                let bus = self.clone();
+                runtime.spawn(async move { bus.publish_report(&report).await });
+            }
+            None => tracing::error!("no runtime to publish the error report: {}", report.text),
         }
     }
 }
@@ -357,62 +447,78 @@ impl Bus {
     }
 
     /// The bounded queue between a subscriber on `filter` and its reader: the Zenoh callback
-    /// that fills it, and the receiving end. A sample that finds it full is dropped and
+    /// that fills it, and the receiving end. The callback checks the payload's length and
+    /// decodes it before queueing, so only valid messages are queued; a rejected payload is
+    /// reported (rate-limited) from there. A message that finds the queue full is dropped and
     /// reported, and the callback returns at once, so the session is never blocked.
-    fn queue(
+    fn queue<T: Decoded>(
         &self,
         filter: &str,
     ) -> (
         impl Fn(Sample) + Send + Sync + 'static,
-        mpsc::Receiver<Sample>,
+        mpsc::Receiver<Received<T>>,
     ) {
         let (tx, rx) = mpsc::channel(SUBSCRIBER_QUEUE);
         let bus = self.clone();
         let filter = filter.to_owned();
         let runtime = tokio::runtime::Handle::try_current().ok();
         let callback = move |sample: Sample| {
-            let Err(mpsc::error::TrySendError::Full(sample)) = tx.try_send(sample) else {
+            let key = sample.key_expr().as_str();
+            let bytes = sample.payload().to_bytes();
+            tracing::trace!(key, bytes = bytes.len(), "sample");
+            let received = match decode_sample::<T>(key, &bytes) {
+                Ok((key, message)) => Received {
+                    key,
+                    message,
+                    zenoh_time_ns: zenoh_time_ns(&sample),
+                },
+                Err(err) => {
+                    if let Some(report) = bus.reject(&filter, key, &bytes, &err) {
+                        bus.spawn_report(runtime.as_ref(), report);
+                    }
+                    return;
+                }
+            };
+            let Err(mpsc::error::TrySendError::Full(dropped)) = tx.try_send(received) else {
                 return;
             };
             bus.overflowed.fetch_add(1, Ordering::Relaxed);
-            let key = sample.key_expr().as_str().to_owned();
-            tracing::warn!(key, filter, "subscriber queue full: sample dropped");
+            tracing::warn!(key, filter, "subscriber queue full: message dropped");
             // Only the drop of a message that must not be lost is reported: not a camera frame
-            // or a status (superseded by the next, see `qos`), nor a key outside SAMe's; and
-            // not an error report, whose own report could feed itself. Those are counted and
-            // logged.
-            let reportable = MessageKey::parse(&key).is_ok_and(|k| {
-                k.kind != MessageKind::Error
-                    && qos::of_kind(k.kind).congestion == zenoh::qos::CongestionControl::Block
-            });
-            if let (Some(runtime), true) = (&runtime, reportable) {
-                let bus = bus.clone();
-                let filter = filter.clone();
-                let bytes = sample.payload().to_bytes().into_owned();
-                runtime.spawn(async move { bus.report_overflow(&filter, &key, &bytes).await });
+            // or a status (superseded by the next, see `qos`); and not an error report, whose
+            // own report could feed itself. Those are counted and logged.
+            let kind = dropped.key.kind;
+            if kind == MessageKind::Error
+                || qos::of_kind(kind).congestion != zenoh::qos::CongestionControl::Block
+            {
+                return;
+            }
+            if let Some(report) = bus.overflow_report(&filter, key, dropped.message.envelope_of()) {
+                bus.spawn_report(runtime.as_ref(), report);
             }
         };
         (callback, rx)
     }
 
-    /// Publishes a `busy` `ErrorReport` about a sample on `key` that a subscriber on `filter`
-    /// dropped because its reader was [`SUBSCRIBER_QUEUE`] samples behind.
-    async fn report_overflow(&self, filter: &str, key: &str, bytes: &[u8]) {
-        let (envelope, offending) = self.envelope_about(key, bytes);
+    /// The `busy` `ErrorReport` about a message on `key` (whose envelope is `input`) that a
+    /// subscriber on `filter` dropped because its reader was [`SUBSCRIBER_QUEUE`] messages
+    /// behind; `None` when the limiter suppresses it.
+    fn overflow_report(&self, filter: &str, key: &str, input: &Envelope) -> Option<ErrorReport> {
+        let busy = same_schemas::ErrorCause::Busy;
+        let kind = MessageKey::parse(key).ok().map(|k| k.kind);
+        let Verdict::Publish { suppressed } = self.admit(filter, kind, busy) else {
+            return None;
+        };
         let text = format!(
             "dropped, not processed: the subscriber on `{filter}` ({}) had {SUBSCRIBER_QUEUE} \
-             samples waiting; publish again later",
+             messages waiting; publish again later",
             self.producer.name
         );
-        let busy = same_schemas::ErrorCause::Busy;
-        let report = match offending {
-            Some(id) => ErrorReport::about(envelope, busy, id, text),
-            None => ErrorReport::new(envelope, busy, text),
-        }
-        .on_key(key);
-        if let Err(e) = self.publish(&report).await {
-            tracing::error!("could not publish the overflow report: {e}");
-        }
+        Some(
+            self.report(input, busy, text)
+                .on_key(key)
+                .with_suppressed(suppressed),
+        )
     }
 }
 
@@ -497,37 +603,18 @@ enum Source {
 }
 
 /// A subscriber that yields only valid, decoded messages, through a bounded queue (see the
-/// module documentation).
+/// module documentation): payloads are checked and decoded before they are queued.
 #[derive(Debug)]
 pub struct TypedSubscriber<T> {
     _source: Source,
-    samples: tokio::sync::Mutex<mpsc::Receiver<Sample>>,
-    bus: Bus,
-    _message: PhantomData<fn() -> T>,
+    messages: tokio::sync::Mutex<mpsc::Receiver<Received<T>>>,
 }
 
 impl<T: Decoded> TypedSubscriber<T> {
-    /// The next valid message; invalid payloads are reported and skipped. `None` once the
-    /// subscriber is closed.
+    /// The next valid message (invalid payloads were reported and skipped before the queue).
+    /// `None` once the subscriber is closed.
     pub async fn recv(&self) -> Option<Received<T>> {
-        let mut samples = self.samples.lock().await;
-        loop {
-            let sample = samples.recv().await?;
-            let key = sample.key_expr().as_str().to_owned();
-            let bytes = sample.payload().to_bytes();
-            tracing::trace!(key, bytes = bytes.len(), "sample");
-            let zenoh_time_ns = zenoh_time_ns(&sample);
-            match decode_sample::<T>(&key, &bytes) {
-                Ok((key, message)) => {
-                    return Some(Received {
-                        key,
-                        message,
-                        zenoh_time_ns,
-                    });
-                }
-                Err(err) => self.bus.report_decode_error(&key, &bytes, &err).await,
-            }
-        }
+        self.messages.lock().await.recv().await
     }
 }
 

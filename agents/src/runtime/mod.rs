@@ -8,6 +8,7 @@ pub mod liveliness;
 pub mod logging;
 pub mod qos;
 pub mod queryable;
+pub mod report_limit;
 pub mod shutdown;
 pub mod status;
 
@@ -15,4 +16,5 @@ pub use bus::{Bus, BusError, RawSubscriber, Received, TypedSubscriber};
 pub use config::{Mode, ZenohArgs, close};
 pub use history::HistoryPublishers;
 pub use queryable::{LatestStore, Served};
+pub use report_limit::{Rate, ReportLimiter, ReportLimits};
 pub use status::StatusBoard;

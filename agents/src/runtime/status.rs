@@ -1,5 +1,6 @@
-//! An agent's status: its role, state, work-queue load and whether the peers it depends on
-//! (a recorder, a cloud agent) are alive, served on its status queryable
+//! An agent's status: its role, state, work-queue load, the input its bus rejected and the
+//! reports about it that were suppressed, and whether the peers it depends on (a recorder, a
+//! cloud agent) are alive, served on its status queryable
 //! (`same/status/v1/<role>/<agent>`).
 
 use std::sync::Arc;
@@ -113,6 +114,8 @@ impl StatusBoard {
             recorder_present: self.recorder_present(),
             cloud_present: self.present(AgentRole::Cloud),
             warnings,
+            rejected: bus.rejected() + bus.overflowed(),
+            suppressed_reports: bus.suppressed_reports(),
             uptime_s: self.started.elapsed().as_secs_f64(),
         }
     }
