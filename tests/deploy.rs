@@ -224,3 +224,55 @@ fn compose_and_kubernetes_files_parse_and_run_real_verbs() {
         );
     }
 }
+
+/// Every Zenoh config in `deploy/` (router, client, loopback, the secure role configs and the
+/// generated secure router) sets `transport.link.rx.max_message_size` to at least the largest
+/// valid message (`same_schemas::limits::MAX_MESSAGE_BYTES`: a camera frame with two 64 MiB
+/// images as base64), and `same deploy check` refuses a config that sets less or none.
+#[test]
+fn every_zenoh_config_bounds_the_message_size_above_the_largest_valid_message() {
+    use same_agents::runtime::config::MAX_MESSAGE_SIZE;
+    use same_schemas::limits::MAX_MESSAGE_BYTES;
+    let mut zenoh = 0;
+    for path in deploy_files(".json5") {
+        let text = std::fs::read_to_string(&path).expect("read");
+        let value: serde_json::Value = json5::from_str(&text).expect("json5");
+        if value.get("mode").is_none() {
+            continue;
+        }
+        zenoh += 1;
+        let size = value
+            .pointer("/transport/link/rx/max_message_size")
+            .and_then(serde_json::Value::as_u64)
+            .unwrap_or_else(|| panic!("{} sets no max_message_size", path.display()));
+        assert!(
+            size >= MAX_MESSAGE_BYTES as u64,
+            "{}: {size} < {MAX_MESSAGE_BYTES}",
+            path.display()
+        );
+        assert_eq!(size, MAX_MESSAGE_SIZE as u64, "{}", path.display());
+    }
+    assert!(
+        zenoh >= 10,
+        "router, client, loopback, secure router and 6 role configs"
+    );
+
+    let dir = tempfile::tempdir().expect("tempdir");
+    let unbounded = dir.path().join("unbounded.json5");
+    std::fs::write(&unbounded, "{ mode: \"client\" }").expect("write");
+    let small = dir.path().join("small.json5");
+    std::fs::write(
+        &small,
+        "{ mode: \"client\", transport: { link: { rx: { max_message_size: 67108864 } } } }",
+    )
+    .expect("write");
+    for (path, why) in [
+        (&unbounded, "sets no Zenoh"),
+        (&small, "less than the largest valid message"),
+    ] {
+        let out = support::run(&["deploy", "check", &path.display().to_string()]);
+        let text = String::from_utf8_lossy(&out.stdout);
+        assert!(!out.status.success(), "{text}");
+        assert!(text.contains("FAIL") && text.contains(why), "{text}");
+    }
+}

@@ -197,8 +197,9 @@ async fn liveliness_tracks_agents() {
 }
 
 /// A subscriber whose reader stops reading drops what its bounded queue cannot hold and
-/// reports each drop as a `busy` error about that message; the session is not blocked, so
-/// another subscriber on it keeps receiving, and nothing is lost silently.
+/// reports each drop as a `busy` error about that message (rate-limited: the drops past the
+/// limiter's burst are counted as suppressed); the session is not blocked, so another
+/// subscriber on it keeps receiving, and nothing is lost silently.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_stalled_subscriber_reports_what_it_drops_and_blocks_nothing() {
     use same_agents::runtime::bus::SUBSCRIBER_QUEUE;
@@ -243,16 +244,30 @@ async fn a_stalled_subscriber_reports_what_it_drops_and_blocks_nothing() {
         ids.insert(c.envelope.message_id.clone());
         tx.publish(&c).await.expect("publish");
     }
-    // Every dropped complaint comes back as a busy report naming it.
+    // Every dropped complaint comes back as a busy report naming it, or is counted as a
+    // suppressed report.
+    assert!(
+        support::eventually(TIMEOUT, || rx.overflowed() == extra as u64).await,
+        "{} of {extra} dropped",
+        rx.overflowed()
+    );
     let mut reported = std::collections::BTreeSet::new();
-    while reported.len() < extra {
+    let mut suppressed_in_reports = 0;
+    while reported.len() as u64 + rx.suppressed_reports() < extra as u64 {
         let e = recv(&errors).await.message;
+        suppressed_in_reports += e.suppressed;
         assert_eq!(e.cause, ErrorCause::Busy, "{}", e.text);
         let id = e.message_id.expect("the report names the dropped message");
         assert!(ids.contains(&id), "a report about a published complaint");
         reported.insert(id);
     }
-    assert_eq!(rx.overflowed(), extra as u64);
+    let burst = rx.report_limits().per_key.burst as usize;
+    assert!(
+        (burst.min(extra)..extra).contains(&reported.len()),
+        "{} reports for {extra} drops, with a burst of {burst}",
+        reported.len()
+    );
+    assert!(suppressed_in_reports <= rx.suppressed_reports());
     // The stalled reader blocks nothing else on its session.
     tx.publish(outcome.as_ref()).await.expect("publish");
     assert_eq!(recv(&outcomes).await.message, *outcome);

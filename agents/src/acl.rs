@@ -297,6 +297,7 @@ pub fn router_config(d: &Deployment, files: &RouterFiles) -> Value {
                     "listen_certificate": files.certificate,
                     "listen_private_key": files.private_key,
                 },
+                "rx": { "max_message_size": crate::runtime::config::MAX_MESSAGE_SIZE },
             },
             "auth": { "usrpwd": { "dictionary_file": files.dictionary } },
         },

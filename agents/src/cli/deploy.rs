@@ -9,6 +9,7 @@ use same_schemas::{BedId, SiteId};
 use crate::acl::{self, Deployment, RouterFiles, Site};
 use crate::edge_stages::BedConfig;
 use crate::runtime::ZenohArgs;
+use crate::runtime::config::{MAX_MESSAGE_SIZE, MAX_MESSAGE_SIZE_KEY, check_max_message_size};
 
 /// Options of `same deploy`.
 #[derive(Debug, clap::Args)]
@@ -102,6 +103,18 @@ fn check(path: &std::path::Path) -> anyhow::Result<&'static str> {
     let text = std::fs::read_to_string(path)?;
     let value: serde_json::Value = json5::from_str(&text)?;
     if value.get("mode").is_some() {
+        // A shipped config states its limit: Zenoh's default (1 GiB) would let any peer make
+        // a link buffer 1 GiB per message.
+        let size = value
+            .pointer("/transport/link/rx/max_message_size")
+            .and_then(serde_json::Value::as_u64)
+            .ok_or_else(|| {
+                anyhow::anyhow!(
+                    "sets no Zenoh `{MAX_MESSAGE_SIZE_KEY}`: set it to {MAX_MESSAGE_SIZE} \
+                     (the largest valid message and Zenoh's framing)"
+                )
+            })?;
+        check_max_message_size(usize::try_from(size)?)?;
         ZenohArgs {
             zenoh_config: Some(path.to_owned()),
             ..Default::default()
