@@ -173,8 +173,11 @@ mod tests {
     #[test]
     fn the_max_message_size_holds_the_largest_message_and_framing() {
         assert_eq!(MAX_MESSAGE_SIZE, 183_500_800);
-        assert!(MAX_MESSAGE_SIZE >= limits::MAX_MESSAGE_BYTES + ZENOH_FRAMING_BYTES);
-        assert!(MAX_MESSAGE_SIZE < ZENOH_DEFAULT_MAX_MESSAGE_SIZE);
+        const {
+            assert!(MAX_MESSAGE_SIZE >= limits::MAX_MESSAGE_BYTES + ZENOH_FRAMING_BYTES);
+            // Smaller than Zenoh's default, which `to_config` takes for "not set".
+            assert!(MAX_MESSAGE_SIZE < ZENOH_DEFAULT_MAX_MESSAGE_SIZE);
+        }
     }
 
     #[test]
