@@ -23,8 +23,9 @@ pub enum DeployCommand {
     /// Print the secure router configuration (TLS, user/password, default-deny ACL) of a
     /// deployment. Without options: the example of `deploy/zenoh/router-secure.json5`.
     RouterConfig(RouterConfigArgs),
-    /// Load configuration files as the agents do: Zenoh configs (`*.json5` with a `mode`)
-    /// and bed configs (`*.json5` with a `camera_to_robot_base` or `tcp_offset_m`).
+    /// Load configuration files as the agents do: Zenoh configs (`*.json5` with a `mode`,
+    /// which must set `transport.link.rx.max_message_size` to at least the largest valid
+    /// message) and bed configs (`*.json5` with a `camera_to_robot_base` or `tcp_offset_m`).
     Check {
         /// The files.
         #[arg(required = true)]

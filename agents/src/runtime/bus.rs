@@ -14,7 +14,9 @@
 //! message that finds the queue full is dropped, and the drop is published as a `busy`
 //! `ErrorReport` about that message, on its session's error key, and counted
 //! ([`Bus::overflowed`]). So nothing is lost silently, and memory stays bounded under any
-//! flood. How samples travel to the queue is [`super::qos`]'s table.
+//! flood. How samples travel to the queue is [`super::qos`]'s table. Decoding in the callback
+//! runs on Zenoh's receive task: it is bounded by the payload limits (a payload past its kind's
+//! limit costs one comparison), and the agents would decode the message anyway.
 //!
 //! Reports about rejected input go through the bus's [`ReportLimiter`] (see
 //! [`super::report_limit`]): a flood is not echoed one for one; what is suppressed is counted
