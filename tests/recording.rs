@@ -29,6 +29,7 @@ async fn the_recorder_records_every_kind_and_bad_payloads() {
         idle_close: recorder::IDLE_CLOSE,
         scenes: true,
         agent: AgentId::new("rec-test").expect("id"),
+        signing_key: None,
     };
     let (stop_tx, stop_rx) = tokio::sync::oneshot::channel::<()>();
     let recording = tokio::spawn(async move {
@@ -129,6 +130,7 @@ async fn interleaved_sessions_over_zenoh_each_get_their_own_file() {
         idle_close: recorder::IDLE_CLOSE,
         scenes: false,
         agent: AgentId::new("rec-interleaved").expect("id"),
+        signing_key: None,
     };
     let (stop_tx, stop_rx) = tokio::sync::oneshot::channel::<()>();
     let recording = tokio::spawn(async move {

@@ -169,6 +169,9 @@ pub struct ThreadReport {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct AuditReport {
     pub file: PathBuf,
+    /// Earlier files of the session whose messages were read as inputs (a session that
+    /// spans files), oldest first.
+    pub earlier_files: Vec<PathBuf>,
     /// Recorded input messages (observations, complaints, outcomes, ...), not re-run.
     pub inputs: usize,
     /// Recorded outputs checked.
@@ -206,6 +209,13 @@ impl AuditReport {
             self.skipped,
             self.inputs
         );
+        for f in &self.earlier_files {
+            let _ = writeln!(
+                s,
+                "  inputs also from the session's earlier file {}",
+                f.display()
+            );
+        }
         let _ = writeln!(s, "  CSG method: {}", self.method);
         let _ = writeln!(
             s,
@@ -318,7 +328,12 @@ pub enum AuditError {
 struct Decoded<'a> {
     recorded: &'a RecordedMessage,
     message: AnyMessage,
+    /// From the audited file (else from an earlier file of its session).
+    own: bool,
 }
+
+/// How many earlier files of a session the audit reads for inputs, at most.
+pub const MAX_EARLIER_FILES: usize = 16;
 
 /// Audits one recording file. `producer` stamps the envelopes of the re-run outputs (which
 /// are never published and never compared).
@@ -328,19 +343,30 @@ pub fn audit(
     options: &AuditOptions,
 ) -> Result<AuditReport, AuditError> {
     let reader = RecordingReader::open(file)?;
-    let recorded = reader.messages()?;
+    // A session that spans files: the earlier files' messages are inputs for this file's
+    // outputs (only this file's outputs are checked).
+    let earlier_files = same_recordings::integrity::session_predecessors(file, MAX_EARLIER_FILES);
+    let mut recorded = Vec::new();
+    for f in &earlier_files {
+        recorded.extend(RecordingReader::open(f)?.messages()?);
+    }
+    let earlier = recorded.len();
+    recorded.extend(reader.messages()?);
     let metadata = reader.metadata()?;
 
     let mut checks = Vec::new();
     let mut decoded = Vec::new();
     let mut inputs = 0;
-    for m in &recorded {
+    for (i, m) in recorded.iter().enumerate() {
         let Some(kind) = m.kind() else { continue };
+        let own = i >= earlier;
         match m.decode() {
             Ok(message) => decoded.push(Decoded {
                 recorded: m,
                 message,
+                own,
             }),
+            Err(_) if !own => {}
             Err(e) if is_output(kind) => checks.push(Check {
                 topic: m.topic.clone(),
                 kind,
@@ -359,7 +385,7 @@ pub fn audit(
     }
     inputs += decoded
         .iter()
-        .filter(|d| !is_output(d.message.kind()))
+        .filter(|d| d.own && !is_output(d.message.kind()))
         .count();
 
     let by_id: BTreeMap<&MessageId, &Decoded<'_>> = decoded
@@ -368,7 +394,7 @@ pub fn audit(
         .collect();
     let outputs: Vec<&Decoded<'_>> = decoded
         .iter()
-        .filter(|d| is_output(d.message.kind()))
+        .filter(|d| d.own && is_output(d.message.kind()))
         .collect();
 
     // The assets: recorded against available now.
@@ -579,6 +605,7 @@ pub fn audit(
     let count = |f: fn(&Verdict) -> bool| checks.iter().filter(|c| f(&c.verdict)).count();
     Ok(AuditReport {
         file: file.to_path_buf(),
+        earlier_files,
         inputs,
         checked: checks.len(),
         matches: count(|v| matches!(v, Verdict::Match)),

@@ -13,6 +13,7 @@ use std::time::Duration;
 use same_cloud::ground::Grounder;
 use same_edge::body::BodyModel;
 use same_edge::synth::{SceneOptions, Sex, SubjectSpec, render, shape_subject};
+use same_recordings::RecorderKey;
 use same_schemas::{
     AgentId, AnyMessage, AssetRef, BodyObservation, Complaint, ComplaintId, Envelope, KeyFilter,
     MessageKind, Outcome, ProbeInitialization, Route, SCHEMA_VERSION, Sender, SenderRole,
@@ -74,7 +75,8 @@ pub struct DemoReport {
     pub recording: RecorderReport,
 }
 
-/// Runs the demo on `bus` for `complaints`, recording into `out_dir`.
+/// Runs the demo on `bus` for `complaints`, recording unsigned into `out_dir` (see
+/// [`run_signed`]).
 pub async fn run(
     bus: &Bus,
     grounder: Grounder,
@@ -82,6 +84,27 @@ pub async fn run(
     complaints: &[&str],
     out_dir: PathBuf,
     timeout: Duration,
+) -> anyhow::Result<DemoReport> {
+    run_signed(bus, grounder, db_assets, complaints, out_dir, timeout, None).await
+}
+
+/// The directory of the demo's signing key, `~/.cache/same/keys/demo`: made with its key
+/// on the first `same demo`.
+pub fn demo_key_dir() -> PathBuf {
+    let home = std::env::var_os("HOME").map_or_else(|| PathBuf::from("."), PathBuf::from);
+    home.join(".cache").join("same").join("keys").join("demo")
+}
+
+/// Runs the demo on `bus` for `complaints`, recording into `out_dir`, each file signed with
+/// `signing_key` when given.
+pub async fn run_signed(
+    bus: &Bus,
+    grounder: Grounder,
+    db_assets: Vec<AssetRef>,
+    complaints: &[&str],
+    out_dir: PathBuf,
+    timeout: Duration,
+    signing_key: Option<RecorderKey>,
 ) -> anyhow::Result<DemoReport> {
     let route = Route {
         site: "demo-site".parse()?,
@@ -104,6 +127,7 @@ pub async fn run(
         idle_close: recorder::IDLE_CLOSE,
         scenes: true,
         agent: AgentId::new("demo-recorder")?,
+        signing_key,
     };
     let rec_bus = bus.clone();
     let rec_stop = stop(&stop_tx);

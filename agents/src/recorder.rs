@@ -13,8 +13,8 @@ use std::time::Duration;
 
 use same_recordings::scene::{SCENE_TOPIC, TRANSFORM_TOPIC};
 use same_recordings::{
-    Received, RecordingMetadata, RotatingWriter, RotationPolicy, SceneMessage, SceneOptions,
-    SceneRecorder, WriterOptions,
+    Received, RecorderKey, RecordingMetadata, RotatingWriter, RotationPolicy, SceneMessage,
+    SceneOptions, SceneRecorder, WriterOptions,
 };
 use same_schemas::{AgentId, AgentRole, AnyMessage, MessageKey, now_ns};
 use zenoh_ext::{AdvancedSubscriberBuilderExt, HistoryConfig, RecoveryConfig};
@@ -55,6 +55,9 @@ pub struct RecorderConfig {
     /// Whether to write Foxglove scene messages.
     pub scenes: bool,
     pub agent: AgentId,
+    /// The key every file is signed with; `None`: unsigned files (said once in the log and
+    /// in each file's `same.signing` record).
+    pub signing_key: Option<RecorderKey>,
 }
 
 /// What a recording run wrote.
@@ -105,7 +108,18 @@ pub async fn run(
         max_file_bytes: config.max_file_bytes,
         idle_close_ns: u64::try_from(config.idle_close.as_nanos()).unwrap_or(u64::MAX),
     };
-    let mut writer = RotatingWriter::new(policy, metadata(config), WriterOptions::default(), None)?;
+    let mut writer = RotatingWriter::new(policy, metadata(config), WriterOptions::default(), None)?
+        .with_signing_key(config.signing_key.clone());
+    match &config.signing_key {
+        Some(key) => tracing::info!(
+            fingerprint = %key.public().fingerprint(),
+            public_key = %key.public().to_hex(),
+            "signing recordings"
+        ),
+        None => tracing::warn!(
+            "no signing key (--signing-key): recording UNSIGNED; each file says so in its same.signing record"
+        ),
+    }
     let mut scenes = SceneRecorder::new(SCENE_OPTIONS);
     let subscriber = bus
         .session()

@@ -36,11 +36,18 @@ services:
     depends_on: [router]
   recorder:
     image: same:0.1
-    command: ["--zenoh-config", "deploy/zenoh/secure/recorder.json5", "record", "--out", "/var/lib/same/recordings"]
+    # Signed with the key in the `recorder_key` secret (make it with
+    # `same deploy keygen --out deploy/keys`; deploy/keys/recorder.key is mode 0600 and is
+    # never committed); compose mounts it at /run/secrets/recorder_key.
+    command: ["--zenoh-config", "deploy/zenoh/secure/recorder.json5", "record", "--out", "/var/lib/same/recordings", "--signing-key", "/run/secrets/recorder_key"]
     environment:
       SAME_ZENOH_CONNECT: "tls/router:7448"
+    secrets: [recorder_key]
     volumes: ["../:/etc/same/deploy:ro", "recordings:/var/lib/same/recordings"]
     depends_on: [router]
+secrets:
+  recorder_key:
+    file: ../keys/recorder.key
 volumes:
   models: {}
   recordings: {}

@@ -4,6 +4,11 @@
 # directory); the `same-tls` Secret holds the CA, the router certificate and its key, and is
 # mounted where the configs expect them:
 #   kubectl create secret generic same-tls --from-file=deploy/tls/out -n same
+# The recorder signs every recording with its Ed25519 key, held in the `same-recorder-key`
+# Secret and mounted read-only for the pod's group only (mode 0440, fsGroup):
+#   same deploy keygen --out keys && kubectl create secret generic same-recorder-key \
+#     --from-file=recorder.key=keys/recorder.key -n same
+# Keep keys/recorder.pub for the auditors (`same audit FILE --trust recorder.pub`).
 # For production, regenerate deploy/zenoh/router-secure.json5 (`same deploy router-config`)
 # with your own user dictionary, and mount it the same way.
 apiVersion: v1
@@ -127,12 +132,16 @@ spec:
       containers:
         - name: recorder
           image: same:0.1
-          args: ["--zenoh-config", "/etc/same/deploy/zenoh/secure/recorder.json5", "record", "--out", "/var/lib/same/recordings"]
+          args: ["--zenoh-config", "/etc/same/deploy/zenoh/secure/recorder.json5", "record", "--out", "/var/lib/same/recordings", "--signing-key", "/etc/same/keys/recorder.key"]
           env:
             - { name: SAME_ZENOH_CONNECT, value: "tls/same-router-0.same-router:7448" }
           volumeMounts:
             - { name: tls, mountPath: /etc/same/deploy/tls/out, readOnly: true }
+            - { name: recorder-key, mountPath: /etc/same/keys, readOnly: true }
             - { name: recordings, mountPath: /var/lib/same/recordings }
+      securityContext: { fsGroup: 2000 }
       volumes:
         - { name: tls, secret: { secretName: same-tls } }
+        # The signing key: group-readable only (0440 = 288), never world-readable.
+        - { name: recorder-key, secret: { secretName: same-recorder-key, defaultMode: 288 } }
         - { name: recordings, persistentVolumeClaim: { claimName: same-recordings } }

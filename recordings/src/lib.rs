@@ -21,6 +21,10 @@
 //!
 //! - **Files** ([`rotate`]): one open file per session, so interleaved sessions each get
 //!   their own; rotated past a size limit, finished when the session goes idle.
+//! - **Integrity** ([`hashchain`], [`signing`], [`integrity`]): a SHA-256 hash chain over
+//!   every record, checkpointed and finally signed with the recorder's Ed25519 key; files
+//!   of a session chain to each other. [`integrity::verify`] checks the MCAP CRCs and the
+//!   chain.
 //! - **Chains** ([`chain`]): complaint -> target -> probe initialization -> outcome, followed
 //!   through message ids, for `same inspect` and `same export`.
 //!
@@ -41,12 +45,15 @@ pub mod chain;
 pub mod channel;
 pub mod compare;
 pub mod foxglove;
+pub mod hashchain;
+pub mod integrity;
 pub mod metadata;
 pub mod reader;
 pub mod recover;
 pub mod replay;
 pub mod rotate;
 pub mod scene;
+pub mod signing;
 pub mod writer;
 
 pub use attachment::AttachmentRole;
@@ -58,4 +65,7 @@ pub use recover::{RecoverError, RecoverReport, recover, recover_file};
 pub use replay::{Replay, ReplayItem, ReplayOptions, ReplayRate, ReplaySelection};
 pub use rotate::{ConfigAttachment, RotatingWriter, RotationPolicy};
 pub use scene::{SceneMessage, SceneOptions, SceneRecorder, anatomy_scene, body_frame};
-pub use writer::{Received, RecordingWriter, Undecoded, WriteError, WriteStats, WriterOptions};
+pub use signing::{KeyError, PublicKey, RecorderKey};
+pub use writer::{
+    Received, RecordingWriter, Signing, Undecoded, WriteError, WriteStats, WriterOptions,
+};

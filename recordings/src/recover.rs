@@ -6,13 +6,22 @@
 //! that decompress whole), stops at the first incomplete or unparseable record, and writes
 //! a valid recording with a fresh summary and indexes. Channel and schema ids, sequence
 //! numbers, times and payloads are kept exactly.
+//!
+//! The hash chain ([`crate::hashchain`]) is recomputed over the records kept; a
+//! `same.recovered` record at the end says how many records the last checkpoint that still
+//! matches covers (the signed prefix), so the prefix stays verifiable and the tail is marked
+//! unsigned. [`recover_file`] never writes over its input: it writes a temporary file beside
+//! the output and renames it into place.
 
-use std::fs::File;
 use std::io::{BufWriter, Seek, Write};
 use std::path::Path;
 
 use mcap::records::Record;
 
+use crate::hashchain::{
+    CHAIN_VERSION, CHECKPOINT_RECORD, ChainRecord, HashChain, RECOVERED_RECORD, SIGNATURE_RECORD,
+    parse_head,
+};
 use crate::writer::{WriterOptions, mcap_options};
 
 /// Length of an MCAP record's framing: opcode (1 byte) and body length (8 bytes).
@@ -37,6 +46,10 @@ pub struct RecoverReport {
     pub bytes_dropped: u64,
     /// Whether the input's data section was complete (it ended in a Data End record).
     pub input_complete: bool,
+    /// Records of the hash chain kept, and how many of them the last checkpoint that still
+    /// matches covers (the signed prefix, when the input was signed).
+    pub chain_records: u64,
+    pub chain_checked_records: u64,
 }
 
 /// Why recovery failed.
@@ -44,6 +57,10 @@ pub struct RecoverReport {
 pub enum RecoverError {
     #[error("not an MCAP file: it does not start with the MCAP magic")]
     NotMcap,
+    #[error("nothing to recover: the file ends before its MCAP header record is complete")]
+    NoHeader,
+    #[error("refusing to write over the input `{0}`: give another --out")]
+    SameFile(String),
     #[error("cannot read `{path}`: {source}")]
     Read {
         path: String,
@@ -61,21 +78,71 @@ pub enum RecoverError {
 }
 
 /// Recovers the file at `input` into a new file at `output`.
+///
+/// The output is written to a temporary file beside it and renamed into place once
+/// complete, so a failure leaves no partial output; an output that is the input (the same
+/// path, or a link to the same file) is refused before anything is written.
 pub fn recover_file(input: &Path, output: &Path) -> Result<RecoverReport, RecoverError> {
     let bytes = std::fs::read(input).map_err(|source| RecoverError::Read {
         path: input.display().to_string(),
         source,
     })?;
-    let file = File::create(output).map_err(|source| RecoverError::Create {
+    if same_file(input, output) {
+        return Err(RecoverError::SameFile(input.display().to_string()));
+    }
+    let create = |source| RecoverError::Create {
         path: output.display().to_string(),
         source,
-    })?;
-    let mut sink = BufWriter::new(file);
-    let report = recover(&bytes, &mut sink)?;
-    sink.into_inner()
-        .map_err(|e| RecoverError::Io(e.into_error()))?
-        .sync_all()?;
-    Ok(report)
+    };
+    let dir = match output.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => std::path::PathBuf::from("."),
+    };
+    let name = output
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "recovered".into());
+    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
+    let file = std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(&tmp)
+        .map_err(create)?;
+    let result = (|| {
+        let mut sink = BufWriter::new(file);
+        let report = recover(&bytes, &mut sink)?;
+        sink.into_inner()
+            .map_err(|e| RecoverError::Io(e.into_error()))?
+            .sync_all()?;
+        Ok::<_, RecoverError>(report)
+    })();
+    match result {
+        Ok(report) => {
+            std::fs::rename(&tmp, output).map_err(create)?;
+            Ok(report)
+        }
+        Err(e) => {
+            let _ = std::fs::remove_file(&tmp);
+            Err(e)
+        }
+    }
+}
+
+/// Whether `a` and `b` name one file (the same path, or links to one inode).
+fn same_file(a: &Path, b: &Path) -> bool {
+    if let (Ok(x), Ok(y)) = (a.canonicalize(), b.canonicalize()) {
+        if x == y {
+            return true;
+        }
+    }
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt as _;
+        if let (Ok(x), Ok(y)) = (std::fs::metadata(a), std::fs::metadata(b)) {
+            return x.dev() == y.dev() && x.ino() == y.ino();
+        }
+    }
+    false
 }
 
 /// Rewrites the (possibly truncated) recording `input` as a valid recording on `output`.
@@ -99,8 +166,10 @@ pub fn recover<W: Write + Seek>(input: &[u8], output: W) -> Result<RecoverReport
             first = None;
             profile
         }
+        None => return Err(RecoverError::NoHeader),
         _ => String::new(),
     };
+    let mut chain = KeptChain::default();
     let mut writer = mcap_options(&WriterOptions::default())
         .profile(profile)
         .create(output)?;
@@ -115,7 +184,7 @@ pub fn recover<W: Write + Seek>(input: &[u8], output: W) -> Result<RecoverReport
                 Some(inner) => {
                     report.chunks_kept += 1;
                     for r in inner {
-                        copy(&mut writer, r, &mut report)?;
+                        copy(&mut writer, r, &mut report, &mut chain)?;
                     }
                 }
                 None => {
@@ -136,12 +205,36 @@ pub fn recover<W: Write + Seek>(input: &[u8], output: W) -> Result<RecoverReport
                 report.input_complete = true;
                 break;
             }
-            r => copy(&mut writer, r, &mut report)?,
+            r => copy(&mut writer, r, &mut report, &mut chain)?,
         }
     }
     if tail_unreadable || !report.input_complete {
         report.bytes_dropped += (input.len() - records.pos) as u64;
     }
+    report.chain_records = chain.chain.records();
+    report.chain_checked_records = chain.checked;
+    writer.write_metadata(&mcap::records::Metadata {
+        name: RECOVERED_RECORD.to_owned(),
+        metadata: [
+            ("chain".to_owned(), CHAIN_VERSION.to_owned()),
+            ("records".to_owned(), chain.chain.records().to_string()),
+            ("head".to_owned(), hex::encode(chain.chain.head())),
+            ("signed_records".to_owned(), chain.checked.to_string()),
+            (
+                "reason".to_owned(),
+                format!(
+                    "rebuilt by same recover from a {} file: records after {} are not signed",
+                    if report.input_complete {
+                        "complete"
+                    } else {
+                        "cut"
+                    },
+                    chain.checked
+                ),
+            ),
+        ]
+        .into(),
+    })?;
     writer.finish()?;
     writer.into_inner().flush()?;
     Ok(report)
@@ -152,7 +245,9 @@ fn copy<W: Write + Seek>(
     writer: &mut mcap::Writer<W>,
     record: Record<'_>,
     report: &mut RecoverReport,
+    chain: &mut KeptChain,
 ) -> Result<(), RecoverError> {
+    chain.observe(&record, report.messages_dropped);
     match record {
         Record::Schema { header, data } => {
             writer.add_schema_with_id(header.id, &header.name, &header.encoding, &data)?;
@@ -189,6 +284,40 @@ fn copy<W: Write + Seek>(
         _ => {}
     }
     Ok(())
+}
+
+/// The hash chain of the records kept, and the records the last matching checkpoint covers.
+#[derive(Debug, Default)]
+struct KeptChain {
+    chain: HashChain,
+    checked: u64,
+    /// Set once a record was dropped: later records no longer chain.
+    broken: bool,
+}
+
+impl KeptChain {
+    /// Extends the chain by a record about to be copied (`dropped`: messages dropped so far).
+    fn observe(&mut self, record: &Record<'_>, dropped: u64) {
+        if dropped > 0 {
+            self.broken = true;
+        }
+        if let Record::Metadata(m) = record {
+            if m.name == CHECKPOINT_RECORD || m.name == SIGNATURE_RECORD {
+                let head = m.metadata.get("head").and_then(|h| parse_head(h));
+                let records = m.metadata.get("records").and_then(|r| r.parse().ok());
+                if !self.broken
+                    && head == Some(self.chain.head())
+                    && records == Some(self.chain.records())
+                {
+                    self.checked = self.chain.records();
+                }
+                return;
+            }
+        }
+        if let Some(r) = ChainRecord::of(record) {
+            self.chain.push(&r);
+        }
+    }
 }
 
 /// Every record of a chunk, or `None` when the chunk does not decompress and parse whole.

@@ -8,6 +8,10 @@
 //! a file of their own, `<prefix>-_-<seq>.mcap`, so that they never split a session's
 //! recording.
 //!
+//! Each file of a session chains to the final head of the session's previous file
+//! (`same.signing`'s `prev_head`, see [`crate::hashchain`]), so a removed or reordered file
+//! is detected; with a key ([`RotatingWriter::with_signing_key`]) every file is signed.
+//!
 //! Every open file flushes on [`RotatingWriter::flush`]: a kill loses at most the chunk in
 //! progress of each open file, and every completed chunk stays readable.
 
@@ -22,8 +26,10 @@ use same_schemas::ids::{NOT_APPLICABLE, is_valid_id};
 use same_schemas::{AnyMessage, MessageKey, SessionId};
 
 use crate::foxglove::FoxgloveSchema;
+use crate::hashchain::{ChainLink, Head, PrevHead};
 use crate::metadata::RecordingMetadata;
-use crate::writer::{Received, RecordingWriter, WriteError, WriterOptions};
+use crate::signing::RecorderKey;
+use crate::writer::{Received, RecordingWriter, Signing, WriteError, WriterOptions};
 
 /// Where and when a [`RotatingWriter`] starts and finishes files.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -60,11 +66,15 @@ pub struct RotatingWriter {
     next_seq: BTreeMap<SessionId, u32>,
     /// Every file started, in the order started.
     files: Vec<PathBuf>,
+    key: Option<RecorderKey>,
+    /// The sequence number and final chain head of each session's last finished file.
+    last_heads: BTreeMap<SessionId, (u32, Head)>,
 }
 
 #[derive(Debug)]
 struct OpenFile {
     path: PathBuf,
+    seq: u32,
     writer: RecordingWriter<Counting<BufWriter<File>>>,
     written: Arc<AtomicU64>,
     /// Log time of the latest message written, ns since the Unix epoch.
@@ -91,7 +101,16 @@ impl RotatingWriter {
             open: BTreeMap::new(),
             next_seq: BTreeMap::new(),
             files: Vec::new(),
+            key: None,
+            last_heads: BTreeMap::new(),
         })
+    }
+
+    /// Signs every file started from now on with `key` (`None`: unsigned files, which say
+    /// so in their `same.signing` record).
+    pub fn with_signing_key(mut self, key: Option<RecorderKey>) -> Self {
+        self.key = key;
+        self
     }
 
     /// Records a decoded message in its session's file (see [`RecordingWriter::write`]).
@@ -162,6 +181,8 @@ impl RotatingWriter {
         match self.open.remove(session) {
             Some(open) => {
                 let path = open.path.clone();
+                self.last_heads
+                    .insert(session.clone(), (open.seq, open.writer.chain_head()));
                 open.finish()?;
                 Ok(Some(path))
             }
@@ -252,13 +273,28 @@ impl RotatingWriter {
             position: 0,
             written: Arc::clone(&written),
         };
-        let mut writer = RecordingWriter::new(sink, &self.metadata, self.options)?;
+        let prev = match (seq, self.last_heads.get(session)) {
+            (0, _) => PrevHead::None,
+            (s, Some(&(last, head))) if last + 1 == s => PrevHead::Known(head),
+            _ => PrevHead::Unknown,
+        };
+        let signing = Signing {
+            key: self.key.clone(),
+            link: ChainLink {
+                session: session.to_string(),
+                file_index: seq,
+                prev,
+            },
+        };
+        let mut writer =
+            RecordingWriter::with_signing(sink, &self.metadata, self.options, signing)?;
         if let Some(c) = &self.config {
             writer.attach_config(&c.file_name, &c.media_type, &c.bytes, log_time_ns)?;
         }
         self.files.push(path.clone());
         Ok(OpenFile {
             path,
+            seq,
             writer,
             written,
             last_log_ns: log_time_ns,

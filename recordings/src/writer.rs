@@ -5,6 +5,12 @@
 //! `json` channel of their key (metadata `same.undecoded = true`), byte for byte. Chunks are
 //! zstd-compressed and written whole (the writer never seeks back into the file), so a file
 //! cut off mid-write keeps every completed chunk (see [`crate::recover::recover`]).
+//!
+//! Every record the writer hands to MCAP also extends the file's hash chain
+//! ([`crate::hashchain`]): a `same.signing` record first (the key, or why there is none), a
+//! `same.checkpoint` after about a chunk's worth of data and at every [`RecordingWriter::flush`],
+//! and a `same.signature` when the file is finished; signed with Ed25519 when the writer has a
+//! [`RecorderKey`].
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::fs::File;
@@ -16,7 +22,12 @@ use same_schemas::{AnyMessage, DecodeError, KeyError, MessageKey, MessageKind, V
 use crate::attachment::{self, MAX_ASSET_BYTES};
 use crate::channel::{ChannelKind, MESSAGE_ENCODING, SCHEMA_ENCODING, UNDECODED_METADATA_KEY};
 use crate::foxglove::FoxgloveSchema;
+use crate::hashchain::{
+    CHAIN_VERSION, CHECKPOINT_RECORD, ChainLink, ChainRecord, HashChain, Head, SIGNATURE_RECORD,
+    SIGNING_RECORD, signed_message,
+};
 use crate::metadata::{MetadataError, RecordingMetadata};
+use crate::signing::RecorderKey;
 
 /// Tuning of a recording file.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -35,6 +46,17 @@ impl Default for WriterOptions {
         }
     }
 }
+
+/// How a file is signed and where it stands in its session.
+#[derive(Debug, Clone, Default)]
+pub struct Signing {
+    /// The recorder's key; `None`: the file is unsigned (and says so in `same.signing`).
+    pub key: Option<RecorderKey>,
+    pub link: ChainLink,
+}
+
+/// Why an unsigned file is unsigned, as `same.signing` says.
+pub const UNSIGNED_REASON: &str = "the recorder was given no signing key";
 
 /// The MCAP header's library field.
 pub const LIBRARY: &str = concat!("same-recordings/", env!("CARGO_PKG_VERSION"));
@@ -127,6 +149,15 @@ pub struct RecordingWriter<W: Write + Seek> {
     sequences: BTreeMap<u16, u32>,
     attached: BTreeSet<String>,
     stats: WriteStats,
+    chain: HashChain,
+    key: Option<RecorderKey>,
+    /// Schema and channel ids whose records are in the chain (MCAP writes each once).
+    chained_schemas: BTreeSet<u16>,
+    chained_channels: BTreeSet<u16>,
+    /// Data bytes hashed since the last checkpoint, and the records it covered.
+    since_checkpoint: u64,
+    checkpointed_records: u64,
+    checkpoint_every: u64,
 }
 
 impl<W: Write + Seek> std::fmt::Debug for RecordingWriter<W> {
@@ -154,12 +185,51 @@ impl RecordingWriter<BufWriter<File>> {
     }
 }
 
+/// The `same.signing` record of a file.
+fn signing_record(signing: &Signing) -> mcap::records::Metadata {
+    let mut m = BTreeMap::from([
+        ("chain".to_owned(), CHAIN_VERSION.to_owned()),
+        ("session".to_owned(), signing.link.session.clone()),
+        ("file_index".to_owned(), signing.link.file_index.to_string()),
+        ("prev_head".to_owned(), signing.link.prev.to_text()),
+    ]);
+    match &signing.key {
+        Some(key) => {
+            let public = key.public();
+            m.insert("state".into(), "signed".into());
+            m.insert("algorithm".into(), "ed25519".into());
+            m.insert("public_key".into(), public.to_hex());
+            m.insert("fingerprint".into(), public.fingerprint());
+        }
+        None => {
+            m.insert("state".into(), "unsigned".into());
+            m.insert("reason".into(), UNSIGNED_REASON.into());
+        }
+    }
+    mcap::records::Metadata {
+        name: SIGNING_RECORD.to_owned(),
+        metadata: m,
+    }
+}
+
 impl<W: Write + Seek> RecordingWriter<W> {
-    /// Starts a recording on `sink` and writes its metadata records.
+    /// Starts an unsigned recording on `sink`, the first of its session, and writes its
+    /// metadata records.
     pub fn new(
         sink: W,
         metadata: &RecordingMetadata,
         options: WriterOptions,
+    ) -> Result<Self, WriteError> {
+        Self::with_signing(sink, metadata, options, Signing::default())
+    }
+
+    /// Starts a recording on `sink`, signed with `signing.key` when there is one, and writes
+    /// its `same.signing` and metadata records.
+    pub fn with_signing(
+        sink: W,
+        metadata: &RecordingMetadata,
+        options: WriterOptions,
+        signing: Signing,
     ) -> Result<Self, WriteError> {
         metadata.validate()?;
         let mcap = mcap_options(&options).create(sink)?;
@@ -169,11 +239,31 @@ impl<W: Write + Seek> RecordingWriter<W> {
             sequences: BTreeMap::new(),
             attached: BTreeSet::new(),
             stats: WriteStats::default(),
+            chain: HashChain::new(),
+            key: None,
+            chained_schemas: BTreeSet::new(),
+            chained_channels: BTreeSet::new(),
+            since_checkpoint: 0,
+            checkpointed_records: 0,
+            checkpoint_every: options.chunk_size_bytes.max(1),
         };
+        writer.write_metadata(&signing_record(&signing))?;
+        writer.key = signing.key;
         for record in metadata.to_records() {
-            writer.mcap.write_metadata(&record)?;
+            writer.write_metadata(&record)?;
         }
         Ok(writer)
+    }
+
+    /// The chain head after every record written so far (what the file's `same.signature`
+    /// will hold if nothing else is written).
+    pub fn chain_head(&self) -> Head {
+        self.chain.head()
+    }
+
+    /// Whether the file is signed.
+    pub fn signed(&self) -> bool {
+        self.key.is_some()
     }
 
     /// Records a decoded message on its key. Publish time is the envelope's
@@ -311,6 +401,9 @@ impl<W: Write + Seek> RecordingWriter<W> {
     /// Closes the chunk in progress and flushes it to the sink, so that a crash after this
     /// point loses nothing written before it.
     pub fn flush(&mut self) -> Result<(), WriteError> {
+        if self.chain.records() > self.checkpointed_records {
+            self.checkpoint(CHECKPOINT_RECORD)?;
+        }
         self.mcap.flush()?;
         Ok(())
     }
@@ -322,6 +415,7 @@ impl<W: Write + Seek> RecordingWriter<W> {
 
     /// Writes the summary, indexes and footer, flushes, and hands back the sink.
     pub fn finish(mut self) -> Result<W, WriteError> {
+        self.checkpoint(SIGNATURE_RECORD)?;
         self.mcap.finish()?;
         let mut sink = self.mcap.into_inner();
         sink.flush()?;
@@ -352,6 +446,39 @@ impl<W: Write + Seek> RecordingWriter<W> {
         Ok(())
     }
 
+    /// Writes a checkpoint (`same.checkpoint`) or the final record (`same.signature`) of
+    /// the chain so far; not itself in the chain.
+    fn checkpoint(&mut self, name: &str) -> Result<(), WriteError> {
+        let head = self.chain.head();
+        let records = self.chain.records();
+        let mut m = BTreeMap::from([
+            ("chain".to_owned(), CHAIN_VERSION.to_owned()),
+            ("records".to_owned(), records.to_string()),
+            ("head".to_owned(), hex::encode(head)),
+        ]);
+        if let Some(key) = &self.key {
+            let message = signed_message(&head, records, name == SIGNATURE_RECORD);
+            m.insert("signature".into(), hex::encode(key.sign(&message)));
+        }
+        self.mcap.write_metadata(&mcap::records::Metadata {
+            name: name.to_owned(),
+            metadata: m,
+        })?;
+        self.since_checkpoint = 0;
+        self.checkpointed_records = records;
+        Ok(())
+    }
+
+    /// Writes a metadata record, in the chain.
+    fn write_metadata(&mut self, record: &mcap::records::Metadata) -> Result<(), WriteError> {
+        self.chain.push(&ChainRecord::Metadata {
+            name: &record.name,
+            metadata: &record.metadata,
+        });
+        self.mcap.write_metadata(record)?;
+        Ok(())
+    }
+
     fn attach(
         &mut self,
         name: String,
@@ -359,6 +486,14 @@ impl<W: Write + Seek> RecordingWriter<W> {
         bytes: &[u8],
         log_time_ns: u64,
     ) -> Result<(), WriteError> {
+        self.chain.push(&ChainRecord::Attachment {
+            log_time: log_time_ns,
+            create_time: log_time_ns,
+            name: &name,
+            media_type,
+            data: bytes,
+        });
+        self.since_checkpoint += bytes.len() as u64;
         self.mcap.attach(&mcap::Attachment {
             log_time: log_time_ns,
             create_time: log_time_ns,
@@ -385,7 +520,18 @@ impl<W: Write + Seek> RecordingWriter<W> {
             publish_time,
         };
         *sequence = sequence.wrapping_add(1);
+        self.chain.push(&ChainRecord::Message {
+            channel_id,
+            sequence: header.sequence,
+            log_time,
+            publish_time,
+            data,
+        });
         self.mcap.write_to_known_channel(&header, data)?;
+        self.since_checkpoint += data.len() as u64;
+        if self.since_checkpoint >= self.checkpoint_every {
+            self.checkpoint(CHECKPOINT_RECORD)?;
+        }
         Ok(())
     }
 
@@ -402,9 +548,21 @@ impl<W: Write + Seek> RecordingWriter<W> {
             return Ok(id);
         }
         let schema_id = match schema() {
-            Some((name, text)) => self
-                .mcap
-                .add_schema(&name, SCHEMA_ENCODING, text.as_bytes())?,
+            Some((name, text)) => {
+                let id = self
+                    .mcap
+                    .add_schema(&name, SCHEMA_ENCODING, text.as_bytes())?;
+                // MCAP writes a schema record once per id: chain it then.
+                if self.chained_schemas.insert(id) {
+                    self.chain.push(&ChainRecord::Schema {
+                        id,
+                        name: &name,
+                        encoding: SCHEMA_ENCODING,
+                        data: text.as_bytes(),
+                    });
+                }
+                id
+            }
             None => 0,
         };
         let mut metadata = BTreeMap::new();
@@ -414,6 +572,15 @@ impl<W: Write + Seek> RecordingWriter<W> {
         let id = self
             .mcap
             .add_channel(schema_id, topic, MESSAGE_ENCODING, &metadata)?;
+        if self.chained_channels.insert(id) {
+            self.chain.push(&ChainRecord::Channel {
+                id,
+                schema_id,
+                topic,
+                message_encoding: MESSAGE_ENCODING,
+                metadata: &metadata,
+            });
+        }
         self.channels.insert(slot, id);
         Ok(id)
     }

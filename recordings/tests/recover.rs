@@ -84,8 +84,14 @@ fn truncated_files_keep_every_complete_chunk() {
     let data_end = chunks.last().unwrap().0 + 64;
     let mut rng = SplitMix(0x5A3E);
     let mut cuts: Vec<u64> = (0..12).map(|_| rng.range(200, data_end)).collect();
-    // Exactly at a chunk end, one byte short of it, and inside the magic's successor record.
-    cuts.extend([chunks[3].0, chunks[3].0 - 1, 20]);
+    // Exactly at a chunk end, one byte short of it, and just after the header record.
+    let header_end = 17 + u64::from_le_bytes(bytes[9..17].try_into().unwrap());
+    cuts.extend([chunks[3].0, chunks[3].0 - 1, header_end + 3]);
+    // Inside the header record: nothing to recover.
+    assert!(matches!(
+        recover(&bytes[..20], Cursor::new(Vec::new())),
+        Err(RecoverError::NoHeader)
+    ));
 
     let mut kept_counts = std::collections::BTreeSet::new();
     for cut in cuts {
@@ -151,7 +157,11 @@ fn an_intact_file_recovers_whole() {
     assert!(report.input_complete);
     assert_eq!(report.bytes_dropped, 0);
     assert_eq!(report.messages_kept, N + 1);
-    assert_eq!(report.metadata_kept, 3);
+    // The recording's metadata records, and the chain's signing, checkpoint and final records.
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    assert_eq!(report.metadata_kept, summary.metadata_indexes.len() as u64);
+    assert!(report.metadata_kept > 3);
+    assert_eq!(report.chain_checked_records, report.chain_records);
     assert_eq!(report.attachments_kept, 1);
     let original = RecordingReader::from_bytes(bytes)
         .unwrap()

@@ -156,7 +156,13 @@ fn summary_metadata_and_attachments() {
     );
     assert_eq!(summary.time_span_ns, Some((T0 + 1_000, T0 + 60_000)));
     assert_eq!(summary.attachments, 2);
-    assert_eq!(summary.metadata_records, 3);
+    // same.recording, same.asset, same.config; the chain's same.signing, its checkpoints and
+    // the final same.signature.
+    assert!(
+        summary.metadata_records >= 5,
+        "{}",
+        summary.metadata_records
+    );
     assert!(summary.chunks >= 2, "4 KiB chunks: {}", summary.chunks);
     let per_topic = summary.messages_per_topic();
     assert_eq!(per_topic["same/v1/site1/bed2/s1/anatomy"], 1);

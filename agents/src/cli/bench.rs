@@ -5,7 +5,9 @@
 //!   frames (640x480 16-bit depth, 614,400 bytes, at 30 Hz) plus one of each pipeline message
 //!   per second, all **synthetic**. Three figures: raw file-write speed of the same payload
 //!   bytes (the baseline); the recorder's write path (decode, validate, zstd, file) as fast
-//!   as it goes, as a ratio to the baseline; and the recorder agent over real loopback Zenoh
+//!   as it goes, as a ratio to the baseline, unsigned and signed (hash chain and Ed25519
+//!   checkpoints), interleaved over [`SIGNING_ROUNDS`] rounds each in the same run, with the
+//!   signed/unsigned throughput ratio; and the recorder agent over real loopback Zenoh
 //!   at 30 Hz for S seconds, with the messages published and recorded (zero loss expected).
 
 use std::fs::File;
@@ -14,7 +16,9 @@ use std::path::Path;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
-use same_recordings::{RecordingReader, RotatingWriter, RotationPolicy, WriterOptions};
+use same_recordings::{
+    RecorderKey, RecordingReader, RotatingWriter, RotationPolicy, WriterOptions,
+};
 use same_schemas::{
     AgentId, AnyMessage, Bytes, CameraFrame, ImageData, ImageFormat, KeyFilter, MessageId,
     MessageKey, MessageKind, PixelEncoding, examples,
@@ -49,6 +53,9 @@ pub struct RecordArgs {
     #[arg(long)]
     pub json: bool,
 }
+
+/// Rounds of the unsigned and the signed write path, interleaved; each figure is the median.
+pub const SIGNING_ROUNDS: usize = 5;
 
 /// Depth frame size: 640x480 pixels, 16-bit.
 const WIDTH: u32 = 640;
@@ -135,14 +142,40 @@ fn record(args: &RecordArgs) -> anyhow::Result<ExitCode> {
     }
     let raw = t.elapsed();
 
-    // The recorder's write path, as fast as it goes.
-    let t = Instant::now();
-    let written = write_path(&dir.join("direct"), &traffic)?;
-    let direct = t.elapsed();
-    anyhow::ensure!(
-        written == traffic.len() as u64,
-        "the write path lost messages"
-    );
+    // The recorder's write path, as fast as it goes: unsigned and signed, interleaved so
+    // that both see the same machine load.
+    let key = RecorderKey::generate()?;
+    let mut unsigned_times = Vec::new();
+    let mut signed_times = Vec::new();
+    for round in 0..SIGNING_ROUNDS {
+        for signed in [false, true] {
+            let sub = dir.join(format!("direct-{round}-{signed}"));
+            let t = Instant::now();
+            let files = write_path(&sub, &traffic, signed.then(|| key.clone()))?;
+            let elapsed = t.elapsed();
+            anyhow::ensure!(
+                count(&files)? == traffic.len() as u64,
+                "the write path lost messages"
+            );
+            if signed {
+                for f in &files {
+                    let check = same_recordings::integrity::check_file(f, &[key.public()])?;
+                    anyhow::ensure!(
+                        check.verdict() == same_recordings::integrity::Verdict::Pass,
+                        "the signed bench recording does not verify: {:?}",
+                        check.lines()
+                    );
+                }
+                signed_times.push(elapsed);
+            } else {
+                unsigned_times.push(elapsed);
+            }
+            std::fs::remove_dir_all(&sub)?;
+        }
+    }
+    let direct = median(&mut unsigned_times);
+    let signed = median(&mut signed_times);
+    let signed_ratio = direct.as_secs_f64() / signed.as_secs_f64().max(1e-9);
 
     // The recorder agent over loopback Zenoh at 30 Hz.
     let runtime = tokio::runtime::Builder::new_multi_thread()
@@ -163,6 +196,10 @@ fn record(args: &RecordArgs) -> anyhow::Result<ExitCode> {
         "raw_write_mb_s": mb_per_s(bytes, raw),
         "write_path_mb_s": mb_per_s(bytes, direct),
         "write_path_ratio_to_raw": raw.as_secs_f64() / direct.as_secs_f64().max(1e-9),
+        "signing_rounds": SIGNING_ROUNDS,
+        "signed_write_path_mb_s": mb_per_s(bytes, signed),
+        "signed_to_unsigned_throughput": signed_ratio,
+        "signing_cost_percent": (1.0 - signed_ratio) * 100.0,
         "zenoh_published": published,
         "zenoh_recorded": recorded,
         "zenoh_lost": published.saturating_sub(recorded),
@@ -188,6 +225,12 @@ fn record(args: &RecordArgs) -> anyhow::Result<ExitCode> {
             raw.as_secs_f64() / direct.as_secs_f64().max(1e-9)
         );
         println!(
+            "  signed write path   {:>8.1} MB/s ({:.3}x unsigned: signing costs {:.1} % of throughput; medians of {SIGNING_ROUNDS} interleaved rounds)",
+            mb_per_s(bytes, signed),
+            signed_ratio,
+            (1.0 - signed_ratio) * 100.0
+        );
+        println!(
             "  over Zenoh at 30 Hz {:>8.1} MB/s sustained; {published} published, {recorded} recorded, {} lost",
             mb_per_s(bytes, live),
             published.saturating_sub(recorded)
@@ -200,9 +243,19 @@ fn record(args: &RecordArgs) -> anyhow::Result<ExitCode> {
     })
 }
 
-/// Records the traffic through a [`RotatingWriter`] as the recorder does; returns the count
-/// read back.
-fn write_path(dir: &Path, traffic: &[(String, Vec<u8>)]) -> anyhow::Result<u64> {
+/// The median of `times`.
+fn median(times: &mut [Duration]) -> Duration {
+    times.sort();
+    times.get(times.len() / 2).copied().unwrap_or_default()
+}
+
+/// Records the traffic through a [`RotatingWriter`] as the recorder does (signed with `key`
+/// when given); returns the files written.
+fn write_path(
+    dir: &Path,
+    traffic: &[(String, Vec<u8>)],
+    key: Option<RecorderKey>,
+) -> anyhow::Result<Vec<std::path::PathBuf>> {
     std::fs::create_dir_all(dir)?;
     let config = bench_config(dir);
     let policy = RotationPolicy {
@@ -216,11 +269,12 @@ fn write_path(dir: &Path, traffic: &[(String, Vec<u8>)]) -> anyhow::Result<u64> 
         recorder::metadata(&config),
         WriterOptions::default(),
         None,
-    )?;
+    )?
+    .with_signing_key(key);
     for (i, (key, payload)) in traffic.iter().enumerate() {
         w.write_received(key, payload, 1_765_000_000_000_000_000 + i as u64)?;
     }
-    count(&w.finish()?)
+    Ok(w.finish()?)
 }
 
 fn bench_config(dir: &Path) -> RecorderConfig {
@@ -232,6 +286,7 @@ fn bench_config(dir: &Path) -> RecorderConfig {
         idle_close: recorder::IDLE_CLOSE,
         scenes: false,
         agent: AgentId::random(),
+        signing_key: None,
     }
 }
 

@@ -26,6 +26,10 @@ pub struct Args {
     /// Give up after this many seconds.
     #[arg(long, default_value_t = 600)]
     pub timeout_s: u64,
+    /// Directory of the demo's signing key (`recorder.key`, `recorder.pub`), made on the
+    /// first run (default `~/.cache/same/keys/demo`).
+    #[arg(long)]
+    pub key_dir: Option<PathBuf>,
 }
 
 pub async fn run(args: Args) -> anyhow::Result<ExitCode> {
@@ -40,6 +44,19 @@ pub async fn run(args: Args) -> anyhow::Result<ExitCode> {
         }
         eprintln!("loading MiniLM; the first run embeds the semantic database once (cached)");
     }
+    let key_dir = args.key_dir.clone().unwrap_or_else(demo::demo_key_dir);
+    let (key, made) = same_recordings::RecorderKey::load_or_create(&key_dir)?;
+    eprintln!(
+        "{} demo signing key {} (fingerprint {}); `same audit --trust {}` checks the recording",
+        if made { "made the" } else { "using the" },
+        key_dir
+            .join(same_recordings::signing::SECRET_FILE)
+            .display(),
+        key.public().fingerprint(),
+        key_dir
+            .join(same_recordings::signing::PUBLIC_FILE)
+            .display(),
+    );
     let loaded = super::ground::load_grounder(args.method, None, args.models_dir.clone())?;
     let session = ZenohArgs::loopback(Mode::Peer, &[], &[]).open().await?;
     let bus = Bus::new(session.clone(), crate::producer("same-demo"));
@@ -48,13 +65,14 @@ pub async fn run(args: Args) -> anyhow::Result<ExitCode> {
     } else {
         args.complaints.iter().map(String::as_str).collect()
     };
-    let report = demo::run(
+    let report = demo::run_signed(
         &bus,
         loaded.grounder,
         loaded.assets,
         &complaints,
         args.out,
         Duration::from_secs(args.timeout_s),
+        Some(key),
     )
     .await?;
     print!("{}", demo::summary(&report));

@@ -1,5 +1,5 @@
-//! `same deploy`: the deployment's generated router configuration, and a check of config
-//! files with the same loaders the agents use.
+//! `same deploy`: the deployment's generated router configuration, a check of config
+//! files with the same loaders the agents use, and recorder signing keys.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -28,6 +28,13 @@ pub enum DeployCommand {
         /// The files.
         #[arg(required = true)]
         files: Vec<PathBuf>,
+    },
+    /// Make an Ed25519 key pair for a recorder: `DIR/recorder.key` (mode 0600; give it to
+    /// `same record --signing-key`) and `DIR/recorder.pub` (give it to `same audit --trust`).
+    Keygen {
+        /// The directory of the key files (made if missing; existing keys are never replaced).
+        #[arg(long)]
+        out: PathBuf,
     },
 }
 
@@ -65,6 +72,14 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
                 files.dictionary.clone_from(d);
             }
             print!("{}", router_config_text(&deployment, &files)?);
+            Ok(ExitCode::SUCCESS)
+        }
+        DeployCommand::Keygen { out } => {
+            let key = same_recordings::RecorderKey::generate()?;
+            let (secret, public) = key.write_files(out)?;
+            println!("secret key  {} (mode 0600)", secret.display());
+            println!("public key  {}", public.display());
+            println!("fingerprint {}", key.public().fingerprint());
             Ok(ExitCode::SUCCESS)
         }
         DeployCommand::Check { files } => {

@@ -3,7 +3,8 @@
 //! observation's keypoints, the anatomy state (organ centroids, scales, rotations and
 //! uncertainties; meshes left out), the pose, the outcome `y` (1 when the organ was seen),
 //! and hashes back to the recording: the file's SHA-256 and the content digest of every
-//! message the row was built from.
+//! message the row was built from. A corrupt input (exit 3) or one whose signature does not
+//! hold (exit 4) stops the export before anything is written.
 
 use std::fs::File;
 use std::io::{BufWriter, Write as _};
@@ -32,6 +33,12 @@ pub struct Args {
 pub const DATASET: &str = "poses.jsonl";
 
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
+    // Every input's structure, CRCs and signature first (exit 3 or 4, see `same audit`).
+    for file in &args.files {
+        if let Err(code) = super::audit::check_before_reading(file)? {
+            return Ok(code);
+        }
+    }
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
     let path = args.out.join(DATASET);

@@ -1,5 +1,8 @@
-//! `same inspect FILE [--json]`: channels, counts, time span, sessions, metadata, and the
-//! complaint -> target -> probe -> outcome chain of each session.
+//! `same inspect FILE [--json]`: the file's integrity (structure, CRCs, hash chain,
+//! signature, session links), channels, counts, time span, sessions, metadata, and the
+//! complaint -> target -> probe -> outcome chain of each session. Exits 3 on a corrupt or cut
+//! file (which it does not read further) and 4 on an invalid signature
+//! (see [`super::audit::exit`]).
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -7,6 +10,7 @@ use std::process::ExitCode;
 
 use same_recordings::RecordingReader;
 use same_recordings::chain::{ComplaintChain, chains as pipeline_chains};
+use same_recordings::integrity::{self, Verdict};
 use same_schemas::{AnyMessage, MessageKind, SessionId};
 
 /// Options of `same inspect`.
@@ -85,6 +89,24 @@ fn chain_lines(chain: &ComplaintChain<'_>) -> Vec<String> {
 }
 
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
+    let check = integrity::check_file(&args.file, &[])?;
+    let verdict = check.verdict();
+    let code = match super::audit::exit_code(verdict) {
+        Some(code) => ExitCode::from(code),
+        None => ExitCode::SUCCESS,
+    };
+    if verdict == Verdict::Corrupt {
+        if args.json {
+            let value = serde_json::json!({ "file": args.file, "integrity": check.to_json() });
+            println!("{}", serde_json::to_string_pretty(&value)?);
+        } else {
+            println!("{}", args.file.display());
+            for line in check.lines() {
+                println!("  {line}");
+            }
+        }
+        return Ok(code);
+    }
     let reader = RecordingReader::open(&args.file)?;
     let summary = reader.summary();
     let metadata = reader.metadata()?;
@@ -120,11 +142,15 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             "chains": pipeline.iter().map(|(s, c)| (s.to_string(), c.iter().flat_map(chain_lines).collect::<Vec<_>>())).collect::<BTreeMap<_, _>>(),
             "sessions": chains.iter().map(|(s, k)| (s.to_string(), k.iter().map(|(k, n)| (k.as_str(), *n)).collect::<BTreeMap<_, _>>())).collect::<BTreeMap<_, _>>(),
             "metadata": { "same_version": metadata.same_version, "host": metadata.host, "assets": metadata.assets, "config": metadata.config },
+            "integrity": check.to_json(),
         });
         println!("{}", serde_json::to_string_pretty(&value)?);
-        return Ok(ExitCode::SUCCESS);
+        return Ok(code);
     }
     println!("{}", args.file.display());
+    for line in check.lines() {
+        println!("  {line}");
+    }
     println!(
         "  recorded by SAMe {} on {}",
         metadata.same_version, metadata.host
@@ -153,5 +179,5 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             }
         }
     }
-    Ok(ExitCode::SUCCESS)
+    Ok(code)
 }

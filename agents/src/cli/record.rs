@@ -33,9 +33,17 @@ pub struct Args {
     /// This recorder's agent id (default: random).
     #[arg(long)]
     pub agent_id: Option<AgentId>,
+    /// The Ed25519 secret key to sign every file with (`same deploy keygen`; mode 0600).
+    /// Without it the recordings are unsigned, and say so.
+    #[arg(long, value_name = "FILE", env = "SAME_SIGNING_KEY")]
+    pub signing_key: Option<PathBuf>,
 }
 
 pub async fn run(zenoh: &ZenohArgs, args: Args) -> anyhow::Result<ExitCode> {
+    let signing_key = match &args.signing_key {
+        Some(path) => Some(same_recordings::RecorderKey::load(path)?),
+        None => None,
+    };
     let session = zenoh.open().await?;
     let bus = Bus::new(session.clone(), crate::producer("same-recorder"));
     let config = RecorderConfig {
@@ -46,6 +54,7 @@ pub async fn run(zenoh: &ZenohArgs, args: Args) -> anyhow::Result<ExitCode> {
         idle_close: std::time::Duration::from_secs(args.idle_close_s),
         scenes: !args.no_scenes,
         agent: args.agent_id.unwrap_or_else(AgentId::random),
+        signing_key,
     };
     let report = recorder::run(&bus, &config, shutdown::signal()).await?;
     for file in &report.files {

@@ -1,4 +1,7 @@
-//! `same recover FILE [--out FILE]`: rewrite a truncated recording into a valid one.
+//! `same recover FILE [--out FILE]`: rewrite a truncated recording into a valid one. Never
+//! writes over its input (a temporary file renamed into place; `--out FILE` naming the input
+//! is refused), refuses a file that is not MCAP or holds no complete header (non-zero exit),
+//! and reports what it kept, including where the signed prefix of the hash chain ends.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -36,6 +39,8 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
                 "bytes_in": r.bytes_in,
                 "bytes_dropped": r.bytes_dropped,
                 "input_complete": r.input_complete,
+                "chain_records": r.chain_records,
+                "signed_records": r.chain_checked_records,
             })
         );
     } else {
@@ -52,6 +57,11 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
                 "truncated"
             },
             out.display()
+        );
+        println!(
+            "  hash chain: records 1..{} covered by a checkpoint that still matches (the signed prefix, when signed); {} records after it are marked unsigned",
+            r.chain_checked_records,
+            r.chain_records.saturating_sub(r.chain_checked_records)
         );
     }
     Ok(ExitCode::SUCCESS)

@@ -3,7 +3,8 @@
 //! published (complaints, camera frames, observations, commands, outcomes), under
 //! `same/replay/v1/...`, so that a replay never drives a live robot; `--live` publishes on the
 //! live keys (which the ACL can forbid). A remapped session is written into each envelope's
-//! route as well as the key, so subscribers accept the messages.
+//! route as well as the key, so subscribers accept the messages. A corrupt recording (exit 3)
+//! or one whose signature does not hold (exit 4) is not replayed.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -44,6 +45,10 @@ pub struct Args {
 
 pub async fn run(zenoh: &ZenohArgs, args: Args) -> anyhow::Result<ExitCode> {
     let rate = ReplayRate::new(args.rate)?;
+    // Never replay a corrupt or tampered recording (exit 3 or 4, see `same audit`).
+    if let Err(code) = super::audit::check_before_reading(&args.file)? {
+        return Ok(code);
+    }
     let messages = RecordingReader::open(&args.file)?.messages()?;
     let options = ReplayOptions {
         rate,
