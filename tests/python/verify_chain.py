@@ -16,7 +16,7 @@ import sys
 
 from cryptography.exceptions import InvalidSignature
 from cryptography.hazmat.primitives.asymmetric.ed25519 import Ed25519PublicKey
-from mcap.records import Attachment, Channel, Message, Metadata, Schema
+from mcap.records import Attachment, Channel, DataEnd, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 
 CHAIN = b"same-chain-v1"
@@ -70,6 +70,8 @@ def verify(path, trust):
     final = None
     with open(path, "rb") as f:
         for record in StreamReader(f, validate_crcs=True).records:
+            if isinstance(record, DataEnd):
+                break  # the summary section repeats schemas and channels: not in the chain
             if isinstance(record, Metadata) and record.name in ("same.checkpoint", "same.signature"):
                 m = record.metadata
                 if int(m["records"]) != records or bytes.fromhex(m["head"]) != head:
