@@ -12,8 +12,10 @@
 //! ```
 //!
 //! `opcode` is the record's MCAP opcode (one byte); the fields are, in this order
-//! (integers little-endian; `str` = u32 length + UTF-8 bytes; `bytes` = u64 length + bytes;
-//! `map` = u32 count + (key `str`, value `str`) pairs in ascending byte order of the keys):
+//! (integers little-endian; `str` = u32 length + UTF-8 bytes; `bytes` = u64 length + the
+//! 32-byte SHA-256 of the bytes, so that a large payload's digest can be computed beside the
+//! writer's compression; `map` = u32 count + (key `str`, value `str`) pairs in ascending byte
+//! order of the keys):
 //!
 //! | record | opcode | fields |
 //! |---|---|---|
@@ -186,6 +188,16 @@ impl HashChain {
 
     /// Extends the chain by one record.
     pub fn push(&mut self, record: &ChainRecord<'_>) {
+        self.push_with_digest(record, None);
+    }
+
+    /// Extends the chain by one record whose data's SHA-256 ([`data_digest`]) is already
+    /// known (`None`: computed here).
+    pub fn push_with_digest(&mut self, record: &ChainRecord<'_>, digest: Option<[u8; 32]>) {
+        let put_bytes = |h: &mut Sha256, b: &[u8]| {
+            h.update((b.len() as u64).to_le_bytes());
+            h.update(digest.unwrap_or_else(|| data_digest(b)));
+        };
         let mut h = Sha256::new();
         h.update(self.head);
         match *record {
@@ -270,9 +282,9 @@ fn put_str(h: &mut Sha256, s: &str) {
     h.update(s.as_bytes());
 }
 
-fn put_bytes(h: &mut Sha256, b: &[u8]) {
-    h.update((b.len() as u64).to_le_bytes());
-    h.update(b);
+/// The SHA-256 of a record's data, as the chain takes it.
+pub fn data_digest(data: &[u8]) -> [u8; 32] {
+    Sha256::digest(data).into()
 }
 
 fn put_map(h: &mut Sha256, m: &BTreeMap<String, String>) {

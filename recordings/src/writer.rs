@@ -24,7 +24,7 @@ use crate::channel::{ChannelKind, MESSAGE_ENCODING, SCHEMA_ENCODING, UNDECODED_M
 use crate::foxglove::FoxgloveSchema;
 use crate::hashchain::{
     CHAIN_VERSION, CHECKPOINT_RECORD, ChainLink, ChainRecord, HashChain, Head, SIGNATURE_RECORD,
-    SIGNING_RECORD, signed_message,
+    SIGNING_RECORD, data_digest, signed_message,
 };
 use crate::metadata::{MetadataError, RecordingMetadata};
 use crate::signing::RecorderKey;
@@ -57,6 +57,11 @@ pub struct Signing {
 
 /// Why an unsigned file is unsigned, as `same.signing` says.
 pub const UNSIGNED_REASON: &str = "the recorder was given no signing key";
+
+/// Payloads at least this large (bytes) have their chain digest computed on a second thread
+/// while MCAP compresses them (a thread costs tens of microseconds; SHA-256 of 64 KiB about as
+/// much).
+const PARALLEL_DIGEST_BYTES: usize = 64 * 1024;
 
 /// The MCAP header's library field.
 pub const LIBRARY: &str = concat!("same-recordings/", env!("CARGO_PKG_VERSION"));
@@ -520,14 +525,30 @@ impl<W: Write + Seek> RecordingWriter<W> {
             publish_time,
         };
         *sequence = sequence.wrapping_add(1);
-        self.chain.push(&ChainRecord::Message {
-            channel_id,
-            sequence: header.sequence,
-            log_time,
-            publish_time,
-            data,
-        });
-        self.mcap.write_to_known_channel(&header, data)?;
+        // A large payload's SHA-256 is computed on a second thread while MCAP compresses it.
+        let digest = if data.len() >= PARALLEL_DIGEST_BYTES {
+            let mcap = &mut self.mcap;
+            let (written, digest) = std::thread::scope(|s| {
+                let digest = s.spawn(|| data_digest(data));
+                let written = mcap.write_to_known_channel(&header, data);
+                (written, digest.join())
+            });
+            written?;
+            digest.ok()
+        } else {
+            self.mcap.write_to_known_channel(&header, data)?;
+            None
+        };
+        self.chain.push_with_digest(
+            &ChainRecord::Message {
+                channel_id,
+                sequence: header.sequence,
+                log_time,
+                publish_time,
+                data,
+            },
+            digest,
+        );
         self.since_checkpoint += data.len() as u64;
         if self.since_checkpoint >= self.checkpoint_every {
             self.checkpoint(CHECKPOINT_RECORD)?;

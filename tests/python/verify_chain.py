@@ -29,7 +29,7 @@ def s(text):
 
 
 def blob(data):
-    return struct.pack("<Q", len(data)) + bytes(data)
+    return struct.pack("<Q", len(data)) + hashlib.sha256(bytes(data)).digest()
 
 
 def kv(m):

@@ -6,8 +6,9 @@
 //!   per second, all **synthetic**. Three figures: raw file-write speed of the same payload
 //!   bytes (the baseline); the recorder's write path (decode, validate, zstd, file) as fast
 //!   as it goes, as a ratio to the baseline, unsigned and signed (hash chain and Ed25519
-//!   checkpoints), interleaved over [`SIGNING_ROUNDS`] rounds each in the same run, with the
-//!   signed/unsigned throughput ratio; and the recorder agent over real loopback Zenoh
+//!   checkpoints), interleaved over [`SIGNING_ROUNDS`] rounds each in the same run (which goes
+//!   first alternates), with the signed/unsigned throughput ratio and the hash chain's own
+//!   speed over the same payloads; and the recorder agent over real loopback Zenoh
 //!   at 30 Hz for S seconds, with the messages published and recorded (zero loss expected).
 
 use std::fs::File;
@@ -55,7 +56,7 @@ pub struct RecordArgs {
 }
 
 /// Rounds of the unsigned and the signed write path, interleaved; each figure is the median.
-pub const SIGNING_ROUNDS: usize = 5;
+pub const SIGNING_ROUNDS: usize = 7;
 
 /// Depth frame size: 640x480 pixels, 16-bit.
 const WIDTH: u32 = 640;
@@ -148,7 +149,13 @@ fn record(args: &RecordArgs) -> anyhow::Result<ExitCode> {
     let mut unsigned_times = Vec::new();
     let mut signed_times = Vec::new();
     for round in 0..SIGNING_ROUNDS {
-        for signed in [false, true] {
+        // Alternate which goes first, so that neither always runs on a warmer machine.
+        let order = if round % 2 == 0 {
+            [false, true]
+        } else {
+            [true, false]
+        };
+        for signed in order {
             let sub = dir.join(format!("direct-{round}-{signed}"));
             let t = Instant::now();
             let files = write_path(&sub, &traffic, signed.then(|| key.clone()))?;
@@ -175,6 +182,20 @@ fn record(args: &RecordArgs) -> anyhow::Result<ExitCode> {
     }
     let direct = median(&mut unsigned_times);
     let signed = median(&mut signed_times);
+    // The hash chain alone over the same payloads: what signing adds to the CPU work.
+    let t = Instant::now();
+    let mut chain = same_recordings::hashchain::HashChain::new();
+    for (i, (_, payload)) in traffic.iter().enumerate() {
+        chain.push(&same_recordings::hashchain::ChainRecord::Message {
+            channel_id: 1,
+            sequence: i as u32,
+            log_time: i as u64,
+            publish_time: i as u64,
+            data: payload,
+        });
+    }
+    std::hint::black_box(chain.head());
+    let hashing = t.elapsed();
     let signed_ratio = direct.as_secs_f64() / signed.as_secs_f64().max(1e-9);
 
     // The recorder agent over loopback Zenoh at 30 Hz.
@@ -200,6 +221,7 @@ fn record(args: &RecordArgs) -> anyhow::Result<ExitCode> {
         "signed_write_path_mb_s": mb_per_s(bytes, signed),
         "signed_to_unsigned_throughput": signed_ratio,
         "signing_cost_percent": (1.0 - signed_ratio) * 100.0,
+        "hash_chain_alone_mb_s": mb_per_s(bytes, hashing),
         "zenoh_published": published,
         "zenoh_recorded": recorded,
         "zenoh_lost": published.saturating_sub(recorded),
@@ -229,6 +251,10 @@ fn record(args: &RecordArgs) -> anyhow::Result<ExitCode> {
             mb_per_s(bytes, signed),
             signed_ratio,
             (1.0 - signed_ratio) * 100.0
+        );
+        println!(
+            "  hash chain alone    {:>8.1} MB/s (SHA-256 over the same payloads)",
+            mb_per_s(bytes, hashing)
         );
         println!(
             "  over Zenoh at 30 Hz {:>8.1} MB/s sustained; {published} published, {recorded} recorded, {} lost",
