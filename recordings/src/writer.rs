@@ -63,6 +63,9 @@ pub const UNSIGNED_REASON: &str = "the recorder was given no signing key";
 /// much).
 const PARALLEL_DIGEST_BYTES: usize = 64 * 1024;
 
+/// The SHA-256 of a payload, being computed on a second thread.
+type PendingDigest<'scope> = std::thread::ScopedJoinHandle<'scope, [u8; 32]>;
+
 /// The MCAP header's library field.
 pub const LIBRARY: &str = concat!("same-recordings/", env!("CARGO_PKG_VERSION"));
 
@@ -288,7 +291,7 @@ impl<W: Write + Seek> RecordingWriter<W> {
             });
         }
         let payload = message.encode()?;
-        self.put_message(key, message, &payload, log_time_ns)
+        self.put_message(key, message, &payload, log_time_ns, None)
     }
 
     /// Records a payload as received from Zenoh: on its typed channel when the key parses and
@@ -300,6 +303,24 @@ impl<W: Write + Seek> RecordingWriter<W> {
         payload: &[u8],
         log_time_ns: u64,
     ) -> Result<Received, WriteError> {
+        if payload.len() < PARALLEL_DIGEST_BYTES {
+            return self.receive(key_expr, payload, log_time_ns, None);
+        }
+        // A large payload's SHA-256 (for the chain) is computed on a second thread while the
+        // payload is decoded, validated and compressed.
+        std::thread::scope(|s| {
+            let digest = s.spawn(|| data_digest(payload));
+            self.receive(key_expr, payload, log_time_ns, Some(digest))
+        })
+    }
+
+    fn receive(
+        &mut self,
+        key_expr: &str,
+        payload: &[u8],
+        log_time_ns: u64,
+        digest: Option<PendingDigest<'_>>,
+    ) -> Result<Received, WriteError> {
         let decoded = MessageKey::parse(key_expr)
             .map_err(Undecoded::from)
             .and_then(|key| {
@@ -309,11 +330,11 @@ impl<W: Write + Seek> RecordingWriter<W> {
             });
         match decoded {
             Ok((key, message)) => {
-                self.put_message(&key, &message, payload, log_time_ns)?;
+                self.put_message(&key, &message, payload, log_time_ns, digest)?;
                 Ok(Received::Message(Box::new(message)))
             }
             Err(why) => {
-                self.write_undecoded(key_expr, payload, log_time_ns)?;
+                self.undecoded(key_expr, payload, log_time_ns, digest)?;
                 Ok(Received::Undecoded(why))
             }
         }
@@ -327,9 +348,19 @@ impl<W: Write + Seek> RecordingWriter<W> {
         payload: &[u8],
         log_time_ns: u64,
     ) -> Result<(), WriteError> {
+        self.undecoded(key_expr, payload, log_time_ns, None)
+    }
+
+    fn undecoded(
+        &mut self,
+        key_expr: &str,
+        payload: &[u8],
+        log_time_ns: u64,
+        digest: Option<PendingDigest<'_>>,
+    ) -> Result<(), WriteError> {
         let channel = self.channel(key_expr, ChannelKind::Undecoded, || None)?;
         let publish = peek_publish_time(payload).unwrap_or(log_time_ns);
-        self.put(channel, payload, log_time_ns, publish)?;
+        self.put(channel, payload, log_time_ns, publish, digest)?;
         self.stats.undecoded += 1;
         Ok(())
     }
@@ -348,7 +379,7 @@ impl<W: Write + Seek> RecordingWriter<W> {
         let channel = self.channel(topic, ChannelKind::Other(T::NAME.to_owned()), || {
             Some((T::NAME.to_owned(), T::schema_text()))
         })?;
-        self.put(channel, &payload, log_time_ns, log_time_ns)?;
+        self.put(channel, &payload, log_time_ns, log_time_ns, None)?;
         self.stats.other += 1;
         Ok(())
     }
@@ -433,6 +464,7 @@ impl<W: Write + Seek> RecordingWriter<W> {
         message: &AnyMessage,
         payload: &[u8],
         log_time_ns: u64,
+        digest: Option<PendingDigest<'_>>,
     ) -> Result<(), WriteError> {
         let kind = key.kind;
         let channel = self.channel(&key.to_string(), ChannelKind::Message(kind), || {
@@ -446,6 +478,7 @@ impl<W: Write + Seek> RecordingWriter<W> {
             payload,
             log_time_ns,
             message.envelope().publish_time_ns,
+            digest,
         )?;
         self.stats.messages += 1;
         Ok(())
@@ -516,6 +549,7 @@ impl<W: Write + Seek> RecordingWriter<W> {
         data: &[u8],
         log_time: u64,
         publish_time: u64,
+        pending: Option<PendingDigest<'_>>,
     ) -> Result<(), WriteError> {
         let sequence = self.sequences.entry(channel_id).or_insert(0);
         let header = mcap::records::MessageHeader {
@@ -525,8 +559,12 @@ impl<W: Write + Seek> RecordingWriter<W> {
             publish_time,
         };
         *sequence = sequence.wrapping_add(1);
-        // A large payload's SHA-256 is computed on a second thread while MCAP compresses it.
-        let digest = if data.len() >= PARALLEL_DIGEST_BYTES {
+        // A large payload's SHA-256 is computed on a second thread while MCAP compresses it
+        // (or already is, by the caller).
+        let digest = if let Some(pending) = pending {
+            self.mcap.write_to_known_channel(&header, data)?;
+            pending.join().ok()
+        } else if data.len() >= PARALLEL_DIGEST_BYTES {
             let mcap = &mut self.mcap;
             let (written, digest) = std::thread::scope(|s| {
                 let digest = s.spawn(|| data_digest(data));
