@@ -345,7 +345,8 @@ pub fn audit(
     let reader = RecordingReader::open(file)?;
     // A session that spans files: the earlier files' messages are inputs for this file's
     // outputs (only this file's outputs are checked).
-    let earlier_files = same_recordings::integrity::session_predecessors(file, MAX_EARLIER_FILES);
+    let earlier_files =
+        same_recordings::session_chain::session_predecessors(file, MAX_EARLIER_FILES);
     let mut recorded = Vec::new();
     for f in &earlier_files {
         recorded.extend(RecordingReader::open(f)?.messages()?);

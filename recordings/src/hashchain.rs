@@ -315,6 +315,22 @@ impl Default for ChainLink {
     }
 }
 
+impl ChainLink {
+    /// The link a `same.signing` record's keys give; `None` when one is missing or bad.
+    pub fn from_signing_record(m: &BTreeMap<String, String>) -> Option<Self> {
+        Some(ChainLink {
+            session: m.get("session")?.clone(),
+            file_index: m.get("file_index")?.parse().ok()?,
+            prev: PrevHead::parse(m.get("prev_head")?)?,
+        })
+    }
+}
+
+/// The first 16 hex digits of a head, for messages.
+pub(crate) fn short_hex(h: &Head) -> String {
+    hex::encode(&h[..8])
+}
+
 /// The final head of the session's previous file.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum PrevHead {

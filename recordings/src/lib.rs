@@ -53,6 +53,7 @@ pub mod recover;
 pub mod replay;
 pub mod rotate;
 pub mod scene;
+pub mod session_chain;
 pub mod signing;
 pub mod writer;
 

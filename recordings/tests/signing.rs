@@ -10,8 +10,9 @@ use std::path::{Path, PathBuf};
 use common::*;
 use same_recordings::hashchain::{ChainLink, PrevHead};
 use same_recordings::integrity::{
-    self, Corruption, LinkState, SignatureState, Trust, Verdict, check_file, verify,
+    self, Corruption, SignatureState, Trust, Verdict, check_file, verify,
 };
+use same_recordings::session_chain::LinkState;
 use same_recordings::*;
 use same_schemas::{AnyMessage, MessageKind};
 
