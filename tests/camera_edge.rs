@@ -27,16 +27,13 @@ use support::{endpoint, free_port, open};
 const ROS: &str = "same/ros/site_c/bed_1/camera";
 
 fn models_root() -> Option<std::path::PathBuf> {
-    let root = same_agents::models::default_dir();
-    if root.join("blazepose/pose_landmark_full.tflite").is_file() {
-        return Some(root);
-    }
-    assert!(
-        std::env::var_os("CI").is_none(),
-        "CI fetches the models first"
-    );
-    eprintln!("SKIPPED: no BlazePose models under {}", root.display());
-    None
+    use same_schemas::local::{FETCH_MODELS, models_dir, require};
+    let root = models_dir();
+    require(
+        root.join("blazepose/pose_landmark_full.tflite"),
+        FETCH_MODELS,
+    )?;
+    Some(root)
 }
 
 fn route(session: &str) -> Route {

@@ -18,7 +18,9 @@ fn python() -> Option<PathBuf> {
     match std::env::var_os("SAME_PYTHON") {
         Some(p) => Some(PathBuf::from(p)),
         None if std::env::var_os("CI").is_some() => {
-            panic!("SAME_PYTHON must point at the CI venv's python")
+            panic!(
+                "SAME_PYTHON must point at the CI venv's python: the `python venv` step of .ci/run makes it"
+            )
         }
         None => {
             eprintln!(

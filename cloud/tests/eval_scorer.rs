@@ -17,8 +17,10 @@ fn scorer() -> Option<PathBuf> {
     let shared = std::env::var_os("SAME_SHARED_DIR")
         .map(PathBuf::from)
         .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared"));
-    let path = shared.join("eval/score_csg.py");
-    path.is_file().then_some(path)
+    same_schemas::local::require(
+        shared.join("eval/score_csg.py"),
+        same_schemas::local::SHARED,
+    )
 }
 
 fn python_scores(script: &Path, args: &[&str]) -> serde_json::Value {
@@ -61,7 +63,6 @@ fn assert_same(a: &serde_json::Value, b: &serde_json::Value, at: &str) {
 #[test]
 fn metrics_match_the_reference_scorer() {
     let Some(script) = scorer() else {
-        eprintln!("SKIPPED: shared/eval/score_csg.py not found (set SAME_SHARED_DIR)");
         return;
     };
     let golds = read_gold(&data("csg_fixture_gold.jsonl")).expect("gold");

@@ -20,11 +20,9 @@ fn the_systems_run_and_score_a_few_dev_items() {
     let (Some(minilm), Some(root)) = (common::model_dir(), common::llm_models_root()) else {
         return;
     };
-    let set = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/eval/csg-dev.jsonl");
-    if !set.is_file() {
-        eprintln!("SKIPPED: no {}", set.display());
+    let Some(set) = common::shared("eval/csg-dev.jsonl") else {
         return;
-    }
+    };
     let items: Vec<_> = read_gold(&set)
         .expect("dev set")
         .into_iter()
@@ -48,7 +46,7 @@ fn the_systems_run_and_score_a_few_dev_items() {
         SystemKind::Retrieval,
         SystemKind::RetrievalLlm,
     ];
-    let (runs, info) = evaluate(&assets, &systems, &items).expect("evaluated");
+    let (runs, info) = evaluate(&assets, &systems, &items, &mut || {}).expect("evaluated");
     assert_eq!(runs.len(), systems.len());
     for r in &runs {
         let all = &r.scores["all"];

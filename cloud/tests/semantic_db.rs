@@ -118,11 +118,10 @@ fn committed_database_is_valid_and_matches_its_manifest() {
 
 #[test]
 fn disease_ontology_build_is_deterministic() {
-    let dir = semantic_dir();
-    if !dir.is_dir() {
-        eprintln!("skipped: {} not present", dir.display());
+    let Some(dir) = same_schemas::local::require(semantic_dir(), same_schemas::local::SHARED)
+    else {
         return;
-    }
+    };
     let options = BuildOptions {
         sources: BTreeSet::from([SourceId::DiseaseOntology, SourceId::Hsdn]),
     };

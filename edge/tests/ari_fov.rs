@@ -22,11 +22,10 @@ fn data() -> PathBuf {
 }
 
 fn totalseg() -> Option<Subject> {
-    let dir = data().join("totalsegmentator_example");
-    if !dir.exists() {
-        eprintln!("skipped: no ../shared");
-        return None;
-    }
+    let dir = same_schemas::local::require(
+        data().join("totalsegmentator_example"),
+        same_schemas::local::SHARED,
+    )?;
     let config = ImportConfig::default();
     let s = import::segmented_ct_subject(
         "totalseg_example",
@@ -122,8 +121,7 @@ fn the_totalsegmentator_example_gets_a_skeleton_fitted_to_its_field_of_view() {
 #[ignore = "needs ../shared; minutes"]
 fn the_shipped_cohort_trains_the_aorta_and_the_ivc() {
     use same_edge::ari::training::{TrainOptions, train_cohort};
-    if !data().exists() {
-        eprintln!("skipped: no ../shared");
+    if same_schemas::local::require(data(), same_schemas::local::SHARED).is_none() {
         return;
     }
     let options = TrainOptions::recipe(
@@ -172,11 +170,11 @@ fn the_shipped_cohort_trains_the_aorta_and_the_ivc() {
 #[test]
 #[ignore = "needs ../shared; a minute"]
 fn icrp_hip_offsets_for_comparison() {
-    let dir = data().join("icrp110");
-    if !dir.exists() {
-        eprintln!("skipped: no ../shared");
+    let Some(dir) =
+        same_schemas::local::require(data().join("icrp110"), same_schemas::local::SHARED)
+    else {
         return;
-    }
+    };
     let model = BodyModel::committed().unwrap();
     for id in ["AM", "AF"] {
         let mut s = import::nifti_subject(

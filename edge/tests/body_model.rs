@@ -72,7 +72,7 @@ fn committed_asset_matches_its_manifest() {
     let manifest = Manifest::read(&dir.join(asset::MANIFEST_FILE)).unwrap();
     let bytes = std::fs::read(dir.join(&manifest.file)).unwrap();
     assert_eq!(bytes.len() as u64, manifest.bytes);
-    assert_eq!(asset::sha256_hex(&bytes), manifest.sha256);
+    assert_eq!(same_schemas::digest::sha256_hex(&bytes), manifest.sha256);
     let model = BodyModel::from_asset_bytes(&bytes).unwrap();
     assert_eq!(model.joint_count() as u32, manifest.joints);
     assert_eq!(model.skin_vertex_count() as u32, manifest.skin_vertices);
@@ -230,13 +230,16 @@ fn skin_winds_outward() {
 /// The shared data directory, when present (`../shared` of the repository root).
 fn shared_dir() -> Option<PathBuf> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared");
-    dir.join("data/anatomy/makehuman").is_dir().then_some(dir)
+    same_schemas::local::require(
+        dir.join("data/anatomy/makehuman"),
+        same_schemas::local::SHARED,
+    )?;
+    Some(dir)
 }
 
 #[test]
 fn committed_asset_reproduces_the_raw_reader() {
     let Some(shared) = shared_dir() else {
-        eprintln!("skipped: no ../shared next to the repository");
         return;
     };
     let raw = BodyModel::from_makehuman(&shared.join("data/anatomy/makehuman")).unwrap();

@@ -11,6 +11,7 @@
 pub mod bytes;
 pub mod cdr;
 pub mod codec;
+pub mod digest;
 pub mod envelope;
 pub mod error;
 pub mod examples;
@@ -19,10 +20,12 @@ pub mod ids;
 pub mod keys;
 pub mod kind;
 pub mod limits;
+pub mod local;
 pub mod message;
 pub mod messages;
 pub mod ros_camera;
 pub mod schema;
+pub mod stats;
 pub mod validate;
 pub mod vocab;
 

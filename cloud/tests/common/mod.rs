@@ -20,22 +20,18 @@ pub fn llm_models_root() -> Option<PathBuf> {
 
 /// `root/name` when `root/name/file` exists; see [`model_dir`].
 fn fetched(name: &str, file: &str) -> Option<PathBuf> {
-    let root = std::env::var_os("SAME_MODELS_DIR")
-        .map(PathBuf::from)
-        .or_else(|| {
-            std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cache/same/models"))
-        })?;
-    let dir = root.join(name);
-    if dir.join(file).is_file() {
-        return Some(dir);
-    }
-    assert!(
-        std::env::var_os("CI").is_none(),
-        "CI must fetch the models first (deploy/fetch-models.sh)"
-    );
-    eprintln!(
-        "SKIPPED: no {name} model in {} (run deploy/fetch-models.sh)",
-        dir.display()
-    );
-    None
+    let dir = same_schemas::local::models_dir().join(name);
+    same_schemas::local::require(dir.join(file), same_schemas::local::FETCH_MODELS)?;
+    Some(dir)
+}
+
+/// `../shared/REL` beside the repository, on the terms of [`same_schemas::local::require`].
+#[allow(dead_code)]
+pub fn shared(rel: &str) -> Option<PathBuf> {
+    same_schemas::local::require(
+        PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("../../shared")
+            .join(rel),
+        same_schemas::local::SHARED,
+    )
 }

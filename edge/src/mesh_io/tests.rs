@@ -1,7 +1,6 @@
 //! Reader tests on small files of every format written here, and on the HuBMAP skin when
 //! the shared data is present.
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use nalgebra::{Point3, Vector3};
@@ -349,14 +348,12 @@ fn a_millimetre_skin_read_as_metres_is_wrongly_scaled() {
 fn shared_skin() -> Option<PathBuf> {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../../shared/data/anatomy/hubmap_vh_male/VH_M_Skin.glb");
-    path.exists().then_some(path)
+    same_schemas::local::require(path, same_schemas::local::SHARED)
 }
 
 #[test]
 fn hubmap_male_skin() {
     let Some(path) = shared_skin() else {
-        let mut stderr = std::io::stderr();
-        writeln!(stderr, "skipped: no ../shared").unwrap();
         return;
     };
     let mesh = read_skin(&path, Units::M).unwrap();

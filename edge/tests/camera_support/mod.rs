@@ -13,26 +13,11 @@ pub fn data_dir() -> PathBuf {
 /// `~/.cache/same/models/blazepose`. `None` (the caller skips, saying so) when it is absent;
 /// in CI (`CI` set) the models are fetched by `.ci/run`, so their absence fails the test.
 pub fn model_dir() -> Option<PathBuf> {
-    let root = std::env::var_os("SAME_MODELS_DIR")
-        .map(PathBuf::from)
-        .or_else(|| {
-            std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cache/same/models"))
-        })?;
-    let dir = root.join("blazepose");
-    if dir.join("pose_landmark_full.tflite").is_file()
-        && dir.join("pose_detection.tflite").is_file()
-    {
-        return Some(dir);
-    }
-    assert!(
-        std::env::var_os("CI").is_none(),
-        "CI must fetch the models first (deploy/fetch-models.sh)"
-    );
-    eprintln!(
-        "SKIPPED: no BlazePose model in {} (run deploy/fetch-models.sh)",
-        dir.display()
-    );
-    None
+    use same_schemas::local::{FETCH_MODELS, models_dir, require};
+    let dir = models_dir().join("blazepose");
+    require(dir.join("pose_landmark_full.tflite"), FETCH_MODELS)?;
+    require(dir.join("pose_detection.tflite"), FETCH_MODELS)?;
+    Some(dir)
 }
 
 /// The loaded models, or `None` (skip) as [`model_dir`].

@@ -160,15 +160,17 @@ fn quick_options() -> FitOptions {
 /// Median and maximum trunk-joint error, metres.
 fn trunk_error(model: &BodyModel, fitted: &FittedBody<'_>, truth: &[Point3<f64>]) -> (f64, f64) {
     let heads = fitted.joint_heads().unwrap();
-    let mut errors: Vec<f64> = TRUNK_JOINTS
+    let errors: Vec<f64> = TRUNK_JOINTS
         .iter()
         .map(|n| {
             let j = model.joint_index(n).unwrap();
             (heads[j] - truth[j]).norm()
         })
         .collect();
-    errors.sort_by(f64::total_cmp);
-    (errors[errors.len() / 2], errors[errors.len() - 1])
+    (
+        same_schemas::stats::median(errors.iter().copied()).unwrap(),
+        errors.iter().copied().fold(0.0, f64::max),
+    )
 }
 
 fn report(label: &str, model: &BodyModel, fitted: &FittedBody<'_>, s: &Subject) -> f64 {
@@ -319,8 +321,7 @@ fn bad_inputs_are_typed_errors() {
 fn hubmap_male_skin_without_keypoints() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../../shared/data/anatomy/hubmap_vh_male/VH_M_Skin.glb");
-    if !path.exists() {
-        eprintln!("skipped: no ../shared");
+    if same_schemas::local::require(&path, same_schemas::local::SHARED).is_none() {
         return;
     }
     let model = model();
