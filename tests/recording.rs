@@ -237,10 +237,7 @@ fn a_demo_recording_replays_exports_and_inspects() {
         .map(|l| serde_json::from_str(l).expect("a JSON row"))
         .collect();
     assert_eq!(rows.len(), outcomes.len());
-    let file_sha = {
-        use sha2::Digest as _;
-        hex::encode(sha2::Sha256::digest(std::fs::read(&file).expect("read")))
-    };
+    let file_sha = same_schemas::digest::sha256_file(&file).expect("read");
     for (row, outcome) in rows.iter().zip(&outcomes) {
         let AnyMessage::Outcome(o) = outcome else {
             unreachable!()

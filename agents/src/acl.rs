@@ -20,7 +20,7 @@
 //! Zenoh's advanced publishers and subscribers (history, recovery, detection) use keys below
 //! the data key (`<key>/@adv/...`), so every rule covers `<key>/**`.
 
-use same_schemas::{AgentRole, BedId, MessageKind, SiteId};
+use same_schemas::{AgentRole, BedId, MessageKind, SiteId, keys};
 use serde_json::{Value, json};
 
 /// Zenoh messages a reader sends (ingress at the router) on the keys it reads.
@@ -91,7 +91,7 @@ pub fn triage_user(name: &str) -> String {
 fn data(site: &str, bed: &str, session: &str, kinds: &[MessageKind]) -> Vec<String> {
     kinds
         .iter()
-        .map(|k| format!("same/v1/{site}/{bed}/{session}/{}/**", k.as_str()))
+        .map(|&k| keys::data_pattern(site, bed, session, k))
         .collect()
 }
 
@@ -109,8 +109,8 @@ impl Grant {
         Self {
             user,
             reads: Vec::new(),
-            writes: vec![format!("same/alive/v1/{}/**", role.as_str())],
-            serves: vec![format!("same/status/v1/{}/**", role.as_str())],
+            writes: vec![keys::liveliness_tree(role)],
+            serves: vec![keys::status_tree(role)],
         }
     }
 
@@ -164,14 +164,11 @@ fn grants(d: &Deployment) -> Vec<Grant> {
                 &[K::Observation, K::Camera, K::Target, K::Command],
             );
             for watched in [AgentRole::Recorder, AgentRole::Cloud] {
-                edge.reads
-                    .push(format!("same/alive/v1/{}/**", watched.as_str()));
+                edge.reads.push(keys::liveliness_tree(watched));
             }
             // The bed camera's ROS 2 topics, through the bridge.
-            edge.reads.push(format!(
-                "{}/**",
-                crate::robot::ros_camera_prefix(&site.site, bed)
-            ));
+            edge.reads
+                .push(keys::below(&keys::ros_camera_prefix(&site.site, bed)));
             // The bedside turns camera frames into observations and fitted bodies, and
             // publishes both so that they are recorded; a ROS camera's frame is published
             // as the session's `camera` message.
@@ -189,19 +186,18 @@ fn grants(d: &Deployment) -> Vec<Grant> {
                 ],
             ));
             // The bed's latest-state queryable.
-            edge.serves.push(format!("same/v1/{s}/{b}/**"));
+            edge.serves.push(keys::bed_pattern(&site.site, bed));
             grants.push(edge);
 
             let mut robot = Grant::new(robot_user(&site.site, bed), AgentRole::Robot);
             robot.reads = data(s, b, "*", &[K::ProbeInit, K::Anatomy, K::Error]);
-            robot.reads.push("same/status/v1/**".into());
+            robot.reads.push(keys::STATUS_ALL.into());
             robot
                 .writes
                 .extend(data(s, b, "*", &[K::Outcome, K::Command]));
-            robot.writes.push(format!(
-                "{}/**",
-                crate::robot::ros_pose_key(&site.site, bed)
-            ));
+            robot
+                .writes
+                .push(keys::below(&keys::ros_probe_poses(&site.site, bed)));
             grants.push(robot);
         }
     }
@@ -210,7 +206,7 @@ fn grants(d: &Deployment) -> Vec<Grant> {
         let session = format!("{name}-$*");
         let mut triage = Grant::new(triage_user(name), AgentRole::Triage);
         triage.reads = data("*", "*", &session, &[K::Target, K::ProbeInit, K::Error]);
-        triage.reads.push("same/status/v1/**".into());
+        triage.reads.push(keys::STATUS_ALL.into());
         triage
             .writes
             .extend(data("*", "*", &session, &[K::Complaint, K::Command]));
@@ -218,12 +214,12 @@ fn grants(d: &Deployment) -> Vec<Grant> {
     }
 
     let mut recorder = Grant::new("recorder".into(), AgentRole::Recorder);
-    recorder.reads = vec!["same/**".into()];
+    recorder.reads = vec![keys::EVERYTHING.into()];
     grants.push(recorder);
 
     // Replay writes nothing but replayed messages, not even a liveliness token.
     let mut replay = Grant::new("replay".into(), AgentRole::Replay);
-    replay.writes = vec!["same/replay/**".into()];
+    replay.writes = vec![keys::REPLAY_ALL.into()];
     replay.serves.clear();
     grants.push(replay);
     grants

@@ -254,60 +254,9 @@ pub fn pose_array_cdr(probe: &ProbeInitialization) -> Result<Vec<u8>, cdr::CdrEr
     })
 }
 
-/// The Zenoh key on which the robot republishes its poses for `zenoh-bridge-ros2dds`:
-/// `same/ros/<site>/<bed>/probe_poses`, which the bridge maps to the ROS 2 topic
-/// `/same/ros/<site>/<bed>/probe_poses` (type `geometry_msgs/msg/PoseArray`).
-///
-/// ROS 2 name tokens allow only letters, digits and single underscores and must not start
-/// with a digit, so each id is mapped: every other character becomes `_`, repeated `_`
-/// collapse, and a leading digit gets an `id` prefix (`bed-1` -> `bed_1`, `7b` -> `id7b`).
-pub fn ros_pose_key(site: &same_schemas::SiteId, bed: &same_schemas::BedId) -> String {
-    format!(
-        "same/ros/{}/{}/probe_poses",
-        ros_token(site.as_str()),
-        ros_token(bed.as_str())
-    )
-}
-
-/// `same/ros/<site>/<bed>/camera`, with ids mapped as by [`ros_pose_key`]: where a bed's
-/// ROS 2 camera topics are expected (a bridge with the namespace `/same/ros/<site>/<bed>` maps
-/// the driver's `/camera/...` topics under it), and what the deployment's ACL lets the bed's
-/// edge agent read.
-pub fn ros_camera_prefix(site: &same_schemas::SiteId, bed: &same_schemas::BedId) -> String {
-    format!(
-        "same/ros/{}/{}/camera",
-        ros_token(site.as_str()),
-        ros_token(bed.as_str())
-    )
-}
-
-fn ros_token(id: &str) -> String {
-    let mut out = String::with_capacity(id.len() + 2);
-    for c in id.chars() {
-        let c = if c.is_ascii_alphanumeric() { c } else { '_' };
-        if !(c == '_' && out.ends_with('_')) {
-            out.push(c);
-        }
-    }
-    let out = out.trim_matches('_').to_owned();
-    match out.chars().next() {
-        Some(c) if c.is_ascii_digit() => format!("id{out}"),
-        Some(_) => out,
-        None => "id".to_owned(),
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn ros_tokens_are_valid_ros_names() {
-        assert_eq!(ros_token("bed-1"), "bed_1");
-        assert_eq!(ros_token("7b"), "id7b");
-        assert_eq!(ros_token("a..b"), "a_b");
-        assert_eq!(ros_token("demo-site"), "demo_site");
-    }
 
     #[test]
     fn workspace_parses_and_checks_bounds() {

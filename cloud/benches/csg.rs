@@ -15,7 +15,6 @@
 //! ```
 
 use std::hint::black_box;
-use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -25,6 +24,7 @@ use same_cloud::embed::MiniLm;
 use same_cloud::ground::{FusionParams, Grounder};
 use same_cloud::index::{CacheLocation, EmbeddingCache, ExactIndex, Search, unit_text};
 use same_cloud::llm::{LlmConfig, LocalLlm, Refiner};
+use same_schemas::local::models_dir;
 
 /// Complaints of the kinds CSG serves (written for the benchmark; not evaluation items).
 const COMPLAINTS: [&str; 5] = [
@@ -34,13 +34,6 @@ const COMPLAINTS: [&str; 5] = [
     "Burning when passing urine and needing to go all the time.",
     "Short of breath on exertion with swollen ankles for three weeks.",
 ];
-
-fn models_dir() -> PathBuf {
-    std::env::var_os("SAME_MODELS_DIR")
-        .map(PathBuf::from)
-        .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cache/same/models")))
-        .unwrap_or_else(|| PathBuf::from("."))
-}
 
 fn dense() -> Grounder {
     let db = Database::committed().expect("committed database");

@@ -12,7 +12,6 @@
 //! top-1 row of each query.
 
 use std::error::Error;
-use std::path::PathBuf;
 use std::time::Instant;
 
 use same_cloud::db::Database;
@@ -26,10 +25,7 @@ fn main() -> Result<(), Box<dyn Error>> {
     };
     let (queries, k, repeats): (usize, usize, usize) =
         (queries.parse()?, k.parse()?, repeats.parse()?);
-    let models = std::env::var_os("SAME_MODELS_DIR")
-        .map(PathBuf::from)
-        .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cache/same/models")))
-        .ok_or("set SAME_MODELS_DIR")?;
+    let models = same_schemas::local::models_dir();
     let db = Database::committed()?;
     let embedder = MiniLm::load(&models.join("minilm"))?;
     let matrix = EmbeddingCache::load_or_build(&embedder, db.units(), &CacheLocation::Default)?
@@ -58,6 +54,7 @@ fn main() -> Result<(), Box<dyn Error>> {
             .collect();
     }
     times.sort_by(f64::total_cmp);
+    let median_s = same_schemas::stats::quantile_sorted(&times, 0.5).ok_or("no repeats")?;
     println!(
         "{}",
         serde_json::json!({
@@ -65,7 +62,7 @@ fn main() -> Result<(), Box<dyn Error>> {
             "dim": dim,
             "queries": q.len(),
             "k": k,
-            "median_s": times[times.len() / 2],
+            "median_s": median_s,
             "best_s": times[0],
             "top1": top1,
         })

@@ -20,12 +20,7 @@ use same_edge::synth::{PinholeCamera, SceneOptions, Sex, SubjectSpec, render, sh
 use same_schemas::{Envelope, examples};
 
 fn models() -> PathBuf {
-    std::env::var_os("SAME_MODELS_DIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| {
-            PathBuf::from(std::env::var_os("HOME").expect("HOME")).join(".cache/same/models")
-        })
-        .join("blazepose")
+    same_schemas::local::models_dir().join("blazepose")
 }
 
 fn bench(c: &mut Criterion) {

@@ -11,10 +11,11 @@ use same_edge::ari::import::labels::{LabelTable, TableKind};
 use same_edge::ari::import::volume::{Affine, LabelVolume};
 use same_edge::ari::import::{ImportConfig, volume_subject};
 use same_edge::ari::instantiate::{PRIOR, PRIOR_MANIFEST};
-use same_edge::ari::prior::{self, PriorAsset, sha256_hex};
+use same_edge::ari::prior::{self, PriorAsset};
 use same_edge::ari::skeleton::{Joint, PartialSkeleton};
 use same_edge::ari::{AriError, Options, Prior, Skeleton};
 use same_edge::body::{BodyModel, JointTransform};
+use same_schemas::digest::sha256_hex;
 use same_schemas::vocab::OrganKey;
 use same_schemas::{Frame, MacroParameters, Validate};
 
@@ -301,18 +302,10 @@ fn data() -> PathBuf {
 #[ignore = "needs data/anatomy; minutes"]
 fn build_prior_v3() {
     use same_edge::ari::training::{TrainOptions, train_cohort};
-    let options = TrainOptions {
-        sources: vec![
-            "data/anatomy/icrp110 AM, AF (ICRP Publication 110)".into(),
-            "data/anatomy/hubmap_vh_male (HuBMAP Visible Human male, CC BY 4.0)".into(),
-            "data/anatomy/totalsegmentator_example (TotalSegmentator example CT, Apache-2.0)"
-                .into(),
-        ],
-        ..TrainOptions::recipe(
-            Path::new(env!("CARGO_MANIFEST_DIR")).join("src/ari/cohort/shipped.tsv"),
-            data(),
-        )
-    };
+    let options = TrainOptions::committed_prior(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("src/ari/cohort/shipped.tsv"),
+        data(),
+    );
     let t = Instant::now();
     let trained = train_cohort(&options, |_| {}).unwrap();
     eprintln!("trained in {:?}: {:?}", t.elapsed(), trained.timings);

@@ -189,18 +189,20 @@ fn full_recovery_study() {
     }
     println!("{}", study::table(&results));
     println!("total {:.1} s", t.elapsed().as_secs_f64());
-    let clean = study::median(
+    let clean = same_schemas::stats::median(
         results
             .iter()
             .filter(|r| r.case.condition == Condition::Clean)
             .map(|r| r.median_m),
-    );
-    let hard = study::median(
+    )
+    .expect("clean cases");
+    let hard = same_schemas::stats::median(
         results
             .iter()
             .filter(|r| r.case.condition == Condition::Hard)
             .map(|r| r.median_m),
-    );
+    )
+    .expect("hard cases");
     assert!(clean < 0.010, "clean {clean}");
     assert!(hard < 0.025, "hard {hard}");
 }

@@ -292,8 +292,8 @@ fn pipeline_matches_mediapipe_within_1e2() {
             / pose.mask.data.len() as f64;
         let d_fraction = (fraction - floats(&r["mask_fraction"])[0]).abs();
         let within = per_landmark.iter().filter(|d| **d < 1e-2).count();
-        per_landmark.sort_by(f64::total_cmp);
-        let median = per_landmark[per_landmark.len() / 2];
+        let median =
+            same_schemas::stats::median(per_landmark.iter().copied()).expect("33 landmarks");
         println!(
             "{name} landmarks (33): x, y |d| median {median:.2e}, max {d_xy:.2e} (normalized), {within}/33 within 1e-2; z {d_z:.2e}, visibility {d_vis:.2e}, presence {d_pres:.2e}; world {d_world:.2e} m; mask > 0.5 fraction |d| {d_fraction:.2e}"
         );

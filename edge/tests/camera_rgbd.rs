@@ -24,9 +24,8 @@ fn envelope() -> Envelope {
     Envelope::new(examples::route(), examples::producer())
 }
 
-fn percentile(v: &mut [f64], p: f64) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[((v.len() - 1) as f64 * p).round() as usize]
+fn percentile(v: &[f64], p: f64) -> f64 {
+    same_schemas::stats::quantile(v, p).expect("values")
 }
 
 /// Regenerates `tests/data/camera/synthetic_supine.png`, the synthetic reference image
@@ -109,7 +108,7 @@ fn synthetic_frame_observation_matches_the_rendered_body() {
         })
         .collect();
     let within = d.iter().filter(|x| **x <= 0.005).count() as f64 / d.len() as f64;
-    let (p50, p95) = (percentile(&mut d, 0.5), percentile(&mut d, 0.95));
+    let (p50, p95) = (percentile(&d, 0.5), percentile(&d, 0.95));
     println!(
         "synthetic skin: {} vertices, {} triangles; distance to the rendered skin median {:.2} mm, p95 {:.2} mm, {:.1} % within 5 mm",
         mesh.vertices.len(),
@@ -147,7 +146,7 @@ fn synthetic_frame_observation_matches_the_rendered_body() {
         }
     }
     let mut e: Vec<f64> = errors.iter().map(|(_, e)| *e).collect();
-    let (m50, m_max) = (percentile(&mut e, 0.5), percentile(&mut e, 1.0));
+    let (m50, m_max) = (percentile(&e, 0.5), percentile(&e, 1.0));
     println!(
         "lifted landmarks vs rendered keypoints ({} measured, matched): median {:.1} mm, max {:.1} mm",
         e.len(),

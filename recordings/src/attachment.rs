@@ -1,8 +1,6 @@
 //! Attachment names: the configuration file as `config/<file name>`, small assets as
 //! `assets/<sha256>/<file name>` (keyed by content hash, so each is stored once).
 
-use sha2::{Digest, Sha256};
-
 const CONFIG_PREFIX: &str = "config/";
 const ASSET_PREFIX: &str = "assets/";
 
@@ -56,10 +54,7 @@ pub(crate) fn asset_name(sha256: &str, file_name: &str) -> String {
     format!("{ASSET_PREFIX}{sha256}/{file_name}")
 }
 
-/// Lowercase hex SHA-256 of some bytes.
-pub fn sha256_hex(bytes: &[u8]) -> String {
-    hex::encode(Sha256::digest(bytes))
-}
+pub(crate) use same_schemas::digest::sha256_hex;
 
 #[cfg(test)]
 mod tests {

@@ -6,8 +6,8 @@ mod common;
 use std::io::Cursor;
 
 use common::*;
-use same_recordings::attachment::sha256_hex;
 use same_recordings::*;
+use same_schemas::digest::sha256_hex;
 use same_schemas::{MessageKind, SCHEMA_VERSION};
 
 const T0: u64 = 1_700_000_000_000_000_000;

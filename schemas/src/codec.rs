@@ -3,8 +3,6 @@
 //! `decode` never panics: any byte string either yields a valid message or a
 //! [`DecodeError`] that names the failing field.
 
-use sha2::{Digest, Sha256};
-
 use crate::error::{DecodeError, ValidationError};
 use crate::ids::MessageId;
 use crate::message::Message;
@@ -59,5 +57,5 @@ pub fn content<M: serde::Serialize>(message: &M) -> serde_json::Value {
 /// SHA-256 (lowercase hex) of the message's content in canonical JSON (sorted keys).
 pub fn content_digest<M: serde::Serialize>(message: &M) -> String {
     let bytes = serde_json::to_vec(&content(message)).expect("values serialize");
-    hex::encode(Sha256::digest(bytes))
+    crate::digest::sha256_hex(bytes)
 }

@@ -6,6 +6,11 @@
 //! | `same/replay/v1/<site>/<bed>/<session>/<kind>` | replayed messages, never read by live agents |
 //! | `same/alive/v1/<role>/<agent>` | liveliness tokens |
 //! | `same/status/v1/<role>/<agent>` | each agent's status queryable |
+//! | `same/ros/<site>/<bed>/probe_poses`, `same/ros/<site>/<bed>/camera/**` | ROS 2 topics through `zenoh-bridge-ros2dds` |
+//!
+//! The access-control rules (`same deploy`) use the patterns below ([`data_pattern`],
+//! [`bed_pattern`], [`liveliness_tree`], [`status_tree`]), which take wildcard chunks (`*`,
+//! `name-$*`) where the typed keys take ids.
 //!
 //! The edge agent also answers queries on the live keys of its bed (`anatomy`, `probe_init`,
 //! `body`, `observation`) with its latest state, so a robot that restarts can `get` it.
@@ -241,4 +246,120 @@ pub fn agent_of_key(key: &str) -> Option<(AgentRole, AgentId)> {
     let (role, agent) = rest.split_once('/')?;
     let role = serde_json::from_value(serde_json::Value::String(role.to_owned())).ok()?;
     Some((role, agent.parse().ok()?))
+}
+
+/// Every status queryable: `same/status/v1/**`.
+pub const STATUS_ALL: &str = "same/status/v1/**";
+
+/// Every SAMe key, live and replayed: `same/**`.
+pub const EVERYTHING: &str = "same/**";
+
+/// Every replayed message: `same/replay/**`.
+pub const REPLAY_ALL: &str = "same/replay/**";
+
+/// `key` and every key below it: `<key>/**`.
+pub fn below(key: &str) -> String {
+    format!("{key}/**")
+}
+
+/// The live keys of one kind under chunk patterns (`*`, an id, or `name-$*`):
+/// `same/v1/<site>/<bed>/<session>/<kind>/**`.
+pub fn data_pattern(site: &str, bed: &str, session: &str, kind: MessageKind) -> String {
+    format!(
+        "{}/{site}/{bed}/{session}/{}/**",
+        Namespace::Live.prefix(),
+        kind.as_str()
+    )
+}
+
+/// Every live key of one bed: `same/v1/<site>/<bed>/**` (its latest-state queryable).
+pub fn bed_pattern(site: &SiteId, bed: &BedId) -> String {
+    format!("{}/{site}/{bed}/**", Namespace::Live.prefix())
+}
+
+/// Every liveliness token of a role: `same/alive/v1/<role>/**`.
+pub fn liveliness_tree(role: AgentRole) -> String {
+    format!("same/alive/v1/{}/**", role.as_str())
+}
+
+/// Every status queryable of a role: `same/status/v1/<role>/**`.
+pub fn status_tree(role: AgentRole) -> String {
+    format!("same/status/v1/{}/**", role.as_str())
+}
+
+/// The Zenoh key on which a bed's robot republishes its poses for `zenoh-bridge-ros2dds`:
+/// `same/ros/<site>/<bed>/probe_poses`, which the bridge maps to the ROS 2 topic
+/// `/same/ros/<site>/<bed>/probe_poses` (type `geometry_msgs/msg/PoseArray`).
+///
+/// ROS 2 name tokens allow only letters, digits and single underscores and must not start
+/// with a digit, so each id is mapped: every other character becomes `_`, repeated `_`
+/// collapse, and a leading digit gets an `id` prefix (`bed-1` -> `bed_1`, `7b` -> `id7b`).
+pub fn ros_probe_poses(site: &SiteId, bed: &BedId) -> String {
+    format!("{}/probe_poses", ros_bed(site, bed))
+}
+
+/// `same/ros/<site>/<bed>/camera`, with ids mapped as by [`ros_probe_poses`]: where a bed's
+/// ROS 2 camera topics are expected (a bridge with the namespace `/same/ros/<site>/<bed>` maps
+/// the driver's `/camera/...` topics under it), and what the deployment's ACL lets the bed's
+/// edge agent read (below it: `/**`).
+pub fn ros_camera_prefix(site: &SiteId, bed: &BedId) -> String {
+    format!("{}/camera", ros_bed(site, bed))
+}
+
+fn ros_bed(site: &SiteId, bed: &BedId) -> String {
+    format!(
+        "same/ros/{}/{}",
+        ros_token(site.as_str()),
+        ros_token(bed.as_str())
+    )
+}
+
+fn ros_token(id: &str) -> String {
+    let mut out = String::with_capacity(id.len() + 2);
+    for c in id.chars() {
+        let c = if c.is_ascii_alphanumeric() { c } else { '_' };
+        if !(c == '_' && out.ends_with('_')) {
+            out.push(c);
+        }
+    }
+    let out = out.trim_matches('_').to_owned();
+    match out.chars().next() {
+        Some(c) if c.is_ascii_digit() => format!("id{out}"),
+        Some(_) => out,
+        None => "id".to_owned(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ros_tokens_are_valid_ros_names() {
+        assert_eq!(ros_token("bed-1"), "bed_1");
+        assert_eq!(ros_token("7b"), "id7b");
+        assert_eq!(ros_token("a..b"), "a_b");
+        assert_eq!(ros_token("demo-site"), "demo_site");
+        let (site, bed) = ("site-p".parse().expect("id"), "bed-1".parse().expect("id"));
+        assert_eq!(
+            ros_probe_poses(&site, &bed),
+            "same/ros/site_p/bed_1/probe_poses"
+        );
+        assert_eq!(
+            ros_camera_prefix(&site, &bed),
+            "same/ros/site_p/bed_1/camera"
+        );
+    }
+
+    #[test]
+    fn acl_patterns() {
+        assert_eq!(
+            data_pattern("*", "*", "triage-$*", MessageKind::Target),
+            "same/v1/*/*/triage-$*/target/**"
+        );
+        let (site, bed) = ("s".parse().expect("id"), "b".parse().expect("id"));
+        assert_eq!(bed_pattern(&site, &bed), "same/v1/s/b/**");
+        assert_eq!(liveliness_tree(AgentRole::Cloud), "same/alive/v1/cloud/**");
+        assert_eq!(status_tree(AgentRole::Edge), "same/status/v1/edge/**");
+    }
 }

@@ -111,7 +111,9 @@ pub async fn run_edge(zenoh: &ZenohArgs, args: EdgeArgs) -> anyhow::Result<ExitC
         max_observation_age: Duration::from_secs_f64(bed.max_observation_age_s),
         ..EdgeConfig::default()
     };
-    let models = args.models_dir.unwrap_or_else(crate::models::default_dir);
+    let models = args
+        .models_dir
+        .unwrap_or_else(same_schemas::local::models_dir);
     let camera = CameraFront::load(&models)?;
     let edge = EdgeAgent::new(bus, stages, args.site, args.bed, agent, config)
         .await?

@@ -71,13 +71,7 @@ fn as_strs(v: &[String]) -> Vec<&str> {
 }
 
 fn percentile(v: &[f64], p: f64) -> f64 {
-    let mut s = v.to_vec();
-    s.sort_by(f64::total_cmp);
-    if s.is_empty() {
-        return f64::NAN;
-    }
-    let i = ((s.len() - 1) as f64 * p).round() as usize;
-    s[i.min(s.len() - 1)]
+    same_schemas::stats::quantile(v, p).unwrap_or(f64::NAN)
 }
 
 pub fn run(args: &E2eArgs) -> anyhow::Result<ExitCode> {

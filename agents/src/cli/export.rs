@@ -15,7 +15,6 @@ use same_recordings::RecordingReader;
 use same_recordings::chain::{ProbeChain, chains};
 use same_schemas::{AnyMessage, codec};
 use serde_json::{Value, json};
-use sha2::{Digest, Sha256};
 
 /// Options of `same export`.
 #[derive(Debug, clap::Args)]
@@ -54,7 +53,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
 /// The rows of one recording, in the order of its complaints.
 pub fn rows_of(file: &Path) -> anyhow::Result<Vec<Value>> {
     let bytes = std::fs::read(file).with_context(|| format!("reading {}", file.display()))?;
-    let sha256 = hex::encode(Sha256::digest(&bytes));
+    let sha256 = same_schemas::digest::sha256_hex(&bytes);
     let reader = RecordingReader::from_bytes(bytes)
         .with_context(|| format!("reading {}", file.display()))?;
     let messages: Vec<AnyMessage> = reader

@@ -104,7 +104,7 @@ pub fn load_grounder_with(
     };
     let mut assets = vec![db_asset(&db)?];
     let units = db.units().to_vec();
-    let dir = models_dir.unwrap_or_else(models::default_dir);
+    let dir = models_dir.unwrap_or_else(same_schemas::local::models_dir);
     let grounder = match method {
         Method::Lexical => Grounder::lexical(units),
         Method::Dense => {

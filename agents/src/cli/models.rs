@@ -25,7 +25,10 @@ pub enum Action {
 }
 
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
-    let dir = args.models_dir.clone().unwrap_or_else(models::default_dir);
+    let dir = args
+        .models_dir
+        .clone()
+        .unwrap_or_else(same_schemas::local::models_dir);
     match args.action {
         Action::Fetch => {
             models::fetch(&dir, &[])?;

@@ -48,7 +48,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let models = args
         .models_dir
         .clone()
-        .unwrap_or_else(crate::models::default_dir);
+        .unwrap_or_else(same_schemas::local::models_dir);
     let observer = Observer::load(&models.join(MODEL_DIR_NAME)).with_context(|| {
         format!(
             "loading BlazePose (run `same models fetch`) from {}",

@@ -8,9 +8,9 @@ use anyhow::Context as _;
 use same_edge::ari::cohort::Subject;
 use same_edge::ari::import::labels::TableKind;
 use same_edge::ari::instantiate::PRIOR_MANIFEST;
-use same_edge::ari::prior::sha256_hex;
 use same_edge::ati::eval::cohort::{self, RealSubject};
 use same_edge::ati::eval::report::DocumentMeta;
+use same_schemas::digest::sha256_hex;
 
 /// The imported ICRP 110 phantoms (scored), the HuBMAP male and the TotalSegmentator
 /// example (training only), with their files' hashes and the import time.

@@ -105,7 +105,7 @@ impl Robot<'_> {
             return Ok(());
         }
         if self.args.ros {
-            let key = robot::ros_pose_key(&self.args.site, &self.args.bed);
+            let key = same_schemas::keys::ros_probe_poses(&self.args.site, &self.args.bed);
             let pose_qos = crate::runtime::qos::of_kind(same_schemas::MessageKind::ProbeInit);
             self.bus
                 .session()

@@ -10,10 +10,11 @@ use std::time::{Duration, Instant};
 use anyhow::Context as _;
 use indicatif::{ProgressBar, ProgressStyle};
 use same_edge::ari::import::ImportConfig;
-use same_edge::ari::prior::{self, sha256_hex};
+use same_edge::ari::prior;
 use same_edge::ari::recipe;
 use same_edge::ari::regress::Method;
 use same_edge::ari::training::{Step, TrainOptions, train_cohort};
+use same_schemas::digest::sha256_hex;
 
 /// Options of `same train`.
 #[derive(Debug, clap::Args)]
@@ -99,7 +100,7 @@ fn write_manifest(out: &Path, manifest: &impl serde::Serialize) -> anyhow::Resul
 }
 
 fn default_cache() -> Option<PathBuf> {
-    std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cache").join("same").join("ari"))
+    Some(same_schemas::local::cache_dir().join("ari"))
 }
 
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
@@ -112,7 +113,11 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
 fn run_templates(args: &TemplatesArgs) -> anyhow::Result<ExitCode> {
     use same_edge::ari::template::library;
     let started = Instant::now();
-    let built = library::build(&args.anatomy, |organ| eprintln!("remeshing {organ}"))?;
+    let spinner = super::progress::spinner();
+    let built = library::build(&args.anatomy, |organ| {
+        spinner.set_message(format!("remeshing {organ}"));
+    })?;
+    spinner.finish_and_clear();
     if let Some(parent) = args.out.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent).with_context(|| format!("{}", parent.display()))?;
     }

@@ -4,7 +4,6 @@ use std::fmt;
 
 use same_schemas::vocab::{LocationKey, OrganKey};
 use serde::{Deserialize, Serialize};
-use sha2::{Digest, Sha256};
 
 use crate::ontology::LocationSets;
 use crate::ontology::text::canonical;
@@ -146,8 +145,9 @@ impl Unit {
 
     fn expected_id(&self) -> String {
         let (s, d, o) = self.dedup_key();
-        let digest = Sha256::digest(format!("{}\t{s}\t{d}\t{o}", self.basis.source).as_bytes());
-        hex::encode(digest)[..ID_HEX].to_owned()
+        let digest =
+            same_schemas::digest::sha256_hex(format!("{}\t{s}\t{d}\t{o}", self.basis.source));
+        digest[..ID_HEX].to_owned()
     }
 
     /// Checks the unit against the ontology's location sets.

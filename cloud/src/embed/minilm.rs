@@ -22,7 +22,6 @@ use candle_core::{DType, Device, Tensor};
 use candle_nn::VarBuilder;
 use candle_transformers::models::bert::{BertModel, Config};
 use serde::Deserialize;
-use sha2::{Digest, Sha256};
 use tokenizers::{PaddingParams, PaddingStrategy, Tokenizer, TruncationParams};
 
 use super::vectors::{Embeddings, VectorsError};
@@ -102,7 +101,7 @@ impl fmt::Debug for MiniLm {
 impl MiniLm {
     /// Loads the model folder `dir` (`<models>/minilm`).
     pub fn load(dir: &Path) -> Result<Self, EmbedError> {
-        let mut hasher = Sha256::new();
+        let mut hasher = same_schemas::digest::Sha256Hex::new();
         let mut bytes = Vec::with_capacity(FILES.len());
         for name in FILES {
             let path = dir.join(name);
@@ -115,7 +114,7 @@ impl MiniLm {
             hasher.update(&data);
             bytes.push((path, data));
         }
-        let digest = hex::encode(hasher.finalize());
+        let digest = hasher.finish();
         let [config, weights, tokenizer, sentence, pooling] =
             <[(PathBuf, Vec<u8>); 5]>::try_from(bytes).map_err(|_| EmbedError::Config {
                 path: dir.to_owned(),

@@ -6,13 +6,14 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
 
-use super::systems::{Answerer, SystemKind, SystemRun, beats, quantile, run_system};
+use super::systems::{Answerer, SystemKind, SystemRun, beats, run_system};
 use super::{GoldItem, Scores};
 use crate::db::{self, BuildOptions, Database};
 use crate::embed::MiniLm;
 use crate::ground::{FusionParams, Grounder};
 use crate::index::CacheLocation;
 use crate::llm::{LlmConfig, LocalLlm, Refiner};
+use same_schemas::stats::quantile;
 
 /// An error setting up a system.
 #[derive(Debug, thiserror::Error)]
@@ -55,11 +56,12 @@ pub struct RunInfo {
     pub setup_s: f64,
 }
 
-/// Runs `systems` over `items`.
+/// Runs `systems` over `items`, calling `progress` once per item and system answered.
 pub fn evaluate(
     assets: &EvalAssets,
     systems: &[SystemKind],
     items: &[GoldItem],
+    progress: &mut dyn FnMut(),
 ) -> Result<(Vec<SystemRun>, RunInfo), SetupError> {
     let started = Instant::now();
     let db_err = |e: &dyn std::fmt::Display| SetupError::Db(e.to_string());
@@ -122,9 +124,9 @@ pub fn evaluate(
     let mut runs = Vec::new();
     for &s in systems {
         let run = match (s, &refiner) {
-            (SystemKind::LlmOnly, Some(r)) => run_system(s, Answerer::LlmOnly(r), items),
+            (SystemKind::LlmOnly, Some(r)) => run_system(s, Answerer::LlmOnly(r), items, progress),
             _ => match grounders.iter().find(|(k, _)| *k == s) {
-                Some((_, g)) => run_system(s, Answerer::Grounder(g), items),
+                Some((_, g)) => run_system(s, Answerer::Grounder(g), items, progress),
                 None => continue,
             },
         };

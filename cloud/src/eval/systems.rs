@@ -66,17 +66,6 @@ pub struct RunTimings {
     pub failed: usize,
 }
 
-/// The p-quantile (nearest rank) of `v`, `None` when empty.
-pub fn quantile(v: &[f64], p: f64) -> Option<f64> {
-    let mut s: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
-    if s.is_empty() {
-        return None;
-    }
-    s.sort_by(f64::total_cmp);
-    let rank = ((p.clamp(0.0, 1.0) * s.len() as f64).ceil() as usize).clamp(1, s.len());
-    Some(s[rank - 1])
-}
-
 /// One system's predictions, scores and timings.
 #[derive(Debug, Clone, Serialize)]
 pub struct SystemRun {
@@ -157,7 +146,12 @@ pub fn llm_only_line(
 }
 
 /// Runs `answerer` over `items`, timing each, and scores it (overall and by source).
-pub fn run_system(system: SystemKind, answerer: Answerer<'_>, items: &[GoldItem]) -> SystemRun {
+pub fn run_system(
+    system: SystemKind,
+    answerer: Answerer<'_>,
+    items: &[GoldItem],
+    progress: &mut dyn FnMut(),
+) -> SystemRun {
     let mut timings = RunTimings::default();
     let mut lines = Vec::with_capacity(items.len());
     for item in items {
@@ -184,6 +178,7 @@ pub fn run_system(system: SystemKind, answerer: Answerer<'_>, items: &[GoldItem]
             timings.failed += 1;
         }
         lines.push(line);
+        progress();
     }
     let preds: BTreeMap<String, Prediction> =
         lines.iter().map(|l| (l.id.clone(), l.into())).collect();

@@ -10,7 +10,6 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use indicatif::{ProgressBar, ProgressStyle};
-use sha2::{Digest, Sha256};
 
 use crate::db::Unit;
 use crate::embed::{BATCH_SIZE, EmbedError, Embeddings, MiniLm, VectorsError};
@@ -56,15 +55,7 @@ pub enum CacheLocation {
 impl CacheLocation {
     fn dir(&self) -> Option<PathBuf> {
         match self {
-            Self::Default => {
-                let home = std::env::var_os("HOME")?;
-                Some(
-                    PathBuf::from(home)
-                        .join(".cache")
-                        .join("same")
-                        .join("index"),
-                )
-            }
+            Self::Default => Some(same_schemas::local::cache_dir().join("index")),
             Self::Dir(d) => Some(d.clone()),
             Self::Off => None,
         }
@@ -93,18 +84,16 @@ pub struct EmbeddingCache {
 impl EmbeddingCache {
     /// The cache key of `units` under the embedder with digest `model_digest`.
     pub fn key(model_digest: &str, units: &[Unit]) -> String {
-        let mut h = Sha256::new();
+        let mut h = same_schemas::digest::Sha256Hex::new();
         for part in [TEXT_VERSION, NUMERICS_VERSION, model_digest] {
-            h.update((part.len() as u64).to_le_bytes());
-            h.update(part.as_bytes());
+            h.update_framed(part);
         }
         for u in units {
             for part in [u.id.as_str(), unit_text(u).as_str()] {
-                h.update((part.len() as u64).to_le_bytes());
-                h.update(part.as_bytes());
+                h.update_framed(part);
             }
         }
-        hex::encode(h.finalize())
+        h.finish()
     }
 
     /// Reads the matrix from the cache at `location`, or embeds every unit (showing a progress

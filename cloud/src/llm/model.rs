@@ -10,14 +10,13 @@
 //! parameter of memory (about 0.6 GB for SmolLM2-135M).
 
 use std::fs::File;
-use std::io::{BufReader, Cursor, Read as _, Seek};
+use std::io::{Cursor, Seek};
 use std::path::Path;
 use std::sync::Mutex;
 
 use candle_core::quantized::{GgmlDType, QTensor, gguf_file};
 use candle_core::{Device, Tensor};
 use candle_transformers::models::{quantized_llama, quantized_qwen2, quantized_qwen3};
-use sha2::{Digest as _, Sha256};
 
 use super::decode::LanguageModel;
 use super::tokenizer::GgufTokenizer;
@@ -87,18 +86,7 @@ impl std::fmt::Debug for LocalLlm {
 }
 
 fn file_sha256(path: &Path) -> Result<String, LlmError> {
-    let io = |e| LlmError::io(path, e);
-    let mut file = BufReader::new(File::open(path).map_err(io)?);
-    let mut hasher = Sha256::new();
-    let mut buf = vec![0u8; 1 << 20];
-    loop {
-        let n = file.read(&mut buf).map_err(io)?;
-        if n == 0 {
-            break;
-        }
-        hasher.update(&buf[..n]);
-    }
-    Ok(hex::encode(hasher.finalize()))
+    same_schemas::digest::sha256_file(path).map_err(|e| LlmError::io(path, e))
 }
 
 impl LocalLlm {

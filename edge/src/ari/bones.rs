@@ -110,18 +110,10 @@ pub struct ShellParams {
     pub fill: f64,
 }
 
-fn percentile(sorted: &[f64], p: f64) -> f64 {
-    let h = p * (sorted.len().saturating_sub(1)) as f64;
-    let (lo, hi) = (h.floor() as usize, h.ceil() as usize);
-    sorted[lo] + (h - lo as f64) * (sorted[hi] - sorted[lo])
-}
-
-fn range(mut v: Vec<f64>) -> [f64; 2] {
-    v.sort_by(f64::total_cmp);
-    [
-        percentile(&v, RANGE_PERCENTILES.0),
-        percentile(&v, RANGE_PERCENTILES.1),
-    ]
+/// The `RANGE_PERCENTILES` of `v` (NaN when `v` is empty).
+fn range(v: Vec<f64>) -> [f64; 2] {
+    let q = |p| same_schemas::stats::quantile(&v, p).unwrap_or(f64::NAN);
+    [q(RANGE_PERCENTILES.0), q(RANGE_PERCENTILES.1)]
 }
 
 impl ShellParams {

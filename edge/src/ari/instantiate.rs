@@ -19,12 +19,13 @@ use same_schemas::{BoneState, Frame, Landmark, Mesh, OrganState, Rig, Transform,
 
 use super::error::AriError;
 use super::features::JointSubset;
-use super::prior::{PriorAsset, StructureFit, sha256_hex};
+use super::prior::{PriorAsset, StructureFit};
 use super::regress::LinearModel;
 use super::skeleton::Skeleton;
 use super::template::library::TemplateLibrary;
 use crate::ati::baseline::KeypointModel;
 use crate::body::Acs;
+use same_schemas::digest::sha256_hex;
 
 /// The committed prior asset (format version 3: organs on the committed templates and the
 /// skeleton prior), its file name and its manifest.

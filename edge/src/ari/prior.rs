@@ -29,9 +29,9 @@
 //! baseline ([`KeypointModel`]), calibrated on the same subjects.
 
 use nalgebra::{Matrix3, Point3, Rotation3, Vector3};
+use same_schemas::digest::sha256_hex;
 use same_schemas::vocab::{LocationKey, OrganKey};
 use serde::{Deserialize, Serialize};
-use sha2::{Digest, Sha256};
 
 use super::bones::{BoneGroup, ShellParams};
 use super::cohort::{Subject, Surface};
@@ -414,11 +414,6 @@ impl PriorAsset {
         }
         Ok(a)
     }
-}
-
-/// Hex sha256 of bytes (for the manifest).
-pub fn sha256_hex(bytes: &[u8]) -> String {
-    hex::encode(Sha256::digest(bytes))
 }
 
 fn rows(m: &Matrix3<f64>) -> [[f64; 3]; 3] {

@@ -30,6 +30,18 @@ pub const POPULATION_SEED: u64 = 20_240_110;
 pub const VIRTUAL_PER_SUBJECT: usize = 24;
 /// The ridge penalty (on `‖W‖_F²`, features in metres).
 pub const RIDGE_LAMBDA: f64 = 1e-3;
+
+/// The shipped cohort manifest of the committed prior, relative to the repository root (its
+/// paths relative to `../shared/data/anatomy`).
+pub const SHIPPED_MANIFEST: &str = "edge/src/ari/cohort/shipped.tsv";
+
+/// The provenance lines of the committed prior (`edge/assets/ari_prior_v3.json`): the
+/// `--source` lines of its `same train prior` command (`docs/cohort.md`).
+pub const COMMITTED_PRIOR_SOURCES: [&str; 3] = [
+    "data/anatomy/icrp110 AM, AF (ICRP Publication 110)",
+    "data/anatomy/hubmap_vh_male (HuBMAP Visible Human male, CC BY 4.0)",
+    "data/anatomy/totalsegmentator_example (TotalSegmentator example CT, Apache-2.0)",
+];
 /// The pooling of a training set behind which stand `real_subjects` real subjects.
 ///
 /// `G` real subjects are `G` anatomies, however many synthetic copies they have. The

@@ -14,15 +14,15 @@ use std::time::{Duration, Instant};
 
 use same_schemas::OrganKey;
 use serde::{Deserialize, Serialize};
-use sha2::{Digest, Sha256};
 
 use super::cohort::{CohortManifest, SubjectSource, rig};
 use super::error::AriError;
 use super::import::ImportConfig;
-use super::prior::{self, PriorAsset, Registrations, TrainConfig, sha256_hex};
+use super::prior::{self, PriorAsset, Registrations, TrainConfig};
 use super::recipe;
 use super::regress::Method;
 use crate::body::BodyModel;
+use same_schemas::digest::{Sha256Hex, sha256_hex};
 
 /// Bumped whenever registration (import, conditioning skeleton, population, decomposition,
 /// dense correspondence) changes, so that older cache entries are not reused. The template
@@ -66,6 +66,19 @@ impl TrainOptions {
             method: recipe::method(),
             sources: Vec::new(),
             cache_dir: None,
+        }
+    }
+
+    /// The training of the committed prior: [`Self::recipe`] on the shipped cohort
+    /// (`manifest`: [`recipe::SHIPPED_MANIFEST`] of the repository) with its provenance
+    /// lines ([`recipe::COMMITTED_PRIOR_SOURCES`]).
+    pub fn committed_prior(manifest: PathBuf, cohort_dir: PathBuf) -> Self {
+        TrainOptions {
+            sources: recipe::COMMITTED_PRIOR_SOURCES
+                .iter()
+                .map(|s| (*s).to_owned())
+                .collect(),
+            ..Self::recipe(manifest, cohort_dir)
         }
     }
 }
@@ -123,8 +136,7 @@ fn err(path: &Path, message: impl Into<String>) -> AriError {
 }
 
 fn file_digest(path: &Path) -> Result<String, AriError> {
-    let bytes = std::fs::read(path).map_err(|e| AriError::io(path, e))?;
-    Ok(sha256_hex(&bytes))
+    same_schemas::digest::sha256_file(path).map_err(|e| AriError::io(path, e))
 }
 
 /// The cache key of a training's registration: sha256 over [`REGISTRATION_VERSION`], the
@@ -132,7 +144,7 @@ fn file_digest(path: &Path) -> Result<String, AriError> {
 /// file's sha256 (a mesh folder's files by name), the import parameters, the virtual
 /// population and the reference.
 pub fn cache_key(options: &TrainOptions, manifest: &CohortManifest) -> Result<String, AriError> {
-    let mut h = Sha256::new();
+    let mut h = Sha256Hex::new();
     let text = std::fs::read(&options.manifest).map_err(|e| AriError::io(&options.manifest, e))?;
     h.update(format!(
         "v{REGISTRATION_VERSION}\nbody model {}\n",
@@ -174,7 +186,7 @@ pub fn cache_key(options: &TrainOptions, manifest: &CohortManifest) -> Result<St
         "\n{:?}\n{} {}\n{:?}\n",
         options.import, options.virtual_per_subject, options.seed, options.reference
     ));
-    Ok(hex::encode(h.finalize()))
+    Ok(h.finish())
 }
 
 fn read_cache(path: &Path, key: &str) -> Option<CachedRegistrations> {

@@ -22,8 +22,8 @@ use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 
 use byteorder::{LittleEndian as LE, ReadBytesExt, WriteBytesExt};
+use same_schemas::digest::sha256_hex;
 use serde::{Deserialize, Serialize};
-use sha2::{Digest, Sha256};
 
 use super::data::{BoneDef, ModelData, SkinWeights, Target};
 use super::error::BodyError;
@@ -74,11 +74,6 @@ impl Manifest {
             source,
         })
     }
-}
-
-/// Lowercase hex SHA-256 of `bytes`.
-pub fn sha256_hex(bytes: &[u8]) -> String {
-    hex::encode(Sha256::digest(bytes))
 }
 
 /// Builds the asset from the shared data directory `shared_dir` (the repository's

@@ -42,7 +42,7 @@ impl BodyModel {
 
     /// Lowercase hex SHA-256 of the committed asset (what a fit to it depends on).
     pub fn committed_sha256() -> String {
-        asset::sha256_hex(COMMITTED_ASSET)
+        same_schemas::digest::sha256_hex(COMMITTED_ASSET)
     }
 
     /// Loads the committed asset at `path` (see [`asset`] for the format).

@@ -8,7 +8,6 @@ use same_schemas::{
     AssetKind, AssetRef, BodyObservation, CameraFrame, Envelope, Frame, Intrinsics,
     ObservationSource, SCHEMA_VERSION, SkinSurface, StageLatency,
 };
-use sha2::{Digest, Sha256};
 
 use super::blazepose::{self, BlazePose, Pose};
 use super::image::RgbImage;
@@ -38,11 +37,10 @@ pub struct Observer {
 }
 
 fn sha256_file(path: &Path) -> Result<String, CameraError> {
-    let bytes = std::fs::read(path).map_err(|e| CameraError::File {
+    same_schemas::digest::sha256_file(path).map_err(|e| CameraError::File {
         path: path.display().to_string(),
         reason: e.to_string(),
-    })?;
-    Ok(hex::encode(Sha256::digest(&bytes)))
+    })
 }
 
 impl Observer {

@@ -16,6 +16,7 @@
 
 use nalgebra::{Point3, Vector3};
 use rand_chacha::ChaCha8Rng;
+use same_schemas::stats::median;
 use same_schemas::{DepthStatus, Keypoint2d, Keypoint3d, KeypointName};
 
 use super::noise::gaussian;
@@ -32,14 +33,6 @@ pub(super) struct Images<'a> {
     pub labels: &'a [PixelLabel],
     /// Measured depth (after noise and holes), metres.
     pub depth: &'a [Option<f64>],
-}
-
-fn median(mut v: Vec<f64>) -> Option<f64> {
-    if v.is_empty() {
-        return None;
-    }
-    v.sort_by(f64::total_cmp);
-    Some(v[v.len() / 2])
 }
 
 /// The 2D and 3D keypoints (see the module documentation).

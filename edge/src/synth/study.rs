@@ -5,6 +5,7 @@
 //! The trunk joints are [`TRUNK_JOINTS`]; the error of a case is the median over them of
 //! the distance between the fitted and the true posed joint heads, in `camera`.
 
+use same_schemas::stats::median;
 use std::time::Instant;
 
 use same_schemas::Envelope;
@@ -141,8 +142,9 @@ pub fn trunk_error(
             .ok_or_else(|| SynthError::Scene(format!("no joint `{name}`")))?;
         errors.push((heads[j] - truth[j]).norm());
     }
-    errors.sort_by(f64::total_cmp);
-    Ok((errors[errors.len() / 2], errors[errors.len() - 1]))
+    let median = median(errors.iter().copied())
+        .ok_or_else(|| SynthError::Scene("no trunk joints".into()))?;
+    Ok((median, errors.iter().copied().fold(0.0, f64::max)))
 }
 
 /// Renders, fits (keypoints alone, then keypoints and skin) and scores one case.
@@ -176,16 +178,6 @@ pub fn run_case(
         weight_macro_error: m.weight - subject.effective_weight,
         fit_s,
     })
-}
-
-/// The median of `values` (0 when empty).
-pub fn median(values: impl IntoIterator<Item = f64>) -> f64 {
-    let mut v: Vec<f64> = values.into_iter().collect();
-    if v.is_empty() {
-        return 0.0;
-    }
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
 }
 
 /// A Markdown table of the results, one row per case, then the medians per condition.
@@ -223,8 +215,8 @@ pub fn table(results: &[CaseResult]) -> String {
             "\n**{}** ({} cases): median of the per-case trunk medians {:.1} mm (keypoints only {:.1} mm); worst case median {:.1} mm.\n",
             c.as_str(),
             of.len(),
-            median(of.iter().map(|r| r.median_m)) * 1e3,
-            median(of.iter().map(|r| r.keypoints_only_median_m)) * 1e3,
+            median(of.iter().map(|r| r.median_m)).unwrap_or(0.0) * 1e3,
+            median(of.iter().map(|r| r.keypoints_only_median_m)).unwrap_or(0.0) * 1e3,
             of.iter().map(|r| r.median_m).fold(0.0, f64::max) * 1e3,
         );
     }

@@ -40,12 +40,13 @@ use self::metrics::{OrganScore, TrueOrgan};
 use crate::ari::Prior;
 use crate::ari::cohort::Subject;
 use crate::ari::cohort::virtual_population::Warp;
-use crate::ari::prior::{self, TrainConfig, sha256_hex};
+use crate::ari::prior::{self, TrainConfig};
 use crate::ari::recipe;
 use crate::ari::regress::Pooling;
 use crate::ati::eval::EvalError;
 use crate::ati::eval::cohort::{RealSubject, Splits};
 use crate::ati::eval::phantom::Phantom;
+use same_schemas::digest::sha256_hex;
 
 /// The organ of the inclusion criterion (the paper's).
 pub const INCLUSION_ORGAN: &str = "liver";

@@ -30,7 +30,7 @@ use super::remesh::remesh;
 use crate::ari::error::AriError;
 use crate::ari::import::labels::TableKind;
 use crate::ari::import::{ImportConfig, mesh_subject, nifti_subject};
-use crate::ari::prior::sha256_hex;
+use same_schemas::digest::sha256_hex;
 
 /// The committed library and its manifest.
 pub const TEMPLATES_V1: &[u8] = include_bytes!("../../../assets/ari_templates_v1.bin");

@@ -13,10 +13,11 @@ use crate::ari::cohort::virtual_population::generate_warped;
 use crate::ari::cohort::{Subject, rig};
 use crate::ari::import::labels::{LabelTable, TableKind};
 use crate::ari::import::{self, ImportConfig, nifti};
-use crate::ari::prior::{self, TrainConfig, sha256_hex};
+use crate::ari::prior::{self, TrainConfig};
 use crate::ari::recipe;
 use crate::ari::regress::Method;
 use crate::body::BodyModel;
+use same_schemas::digest::sha256_hex;
 
 use super::phantom::Phantom;
 use super::{EVAL_ORGANS, EvalError, EvalSubject, Protocol, TrialRecord, evaluate_subject};

@@ -34,12 +34,9 @@ impl Default for LiftOptions {
     }
 }
 
-fn median(v: &mut [f32]) -> Option<f32> {
-    if v.is_empty() {
-        return None;
-    }
-    v.sort_by(f32::total_cmp);
-    Some(v[v.len() / 2])
+/// The median of depths, metres (see [`same_schemas::stats::median`]).
+fn median(v: &[f32]) -> Option<f32> {
+    same_schemas::stats::median(v.iter().map(|&x| f64::from(x))).map(|m| m as f32)
 }
 
 /// The 2D keypoints (pixels, confidence = visibility) and the lifted 3D keypoints
@@ -75,7 +72,7 @@ pub fn lift(
                 }
             }
             if z.len() >= o.min_samples {
-                median(&mut z)
+                median(&z)
             } else {
                 None
             }
@@ -83,19 +80,19 @@ pub fn lift(
         .collect();
     // Depth of the hip centre: the median over measured landmarks of depth minus the world
     // landmark's depth offset, else the median depth of the person.
-    let mut offsets: Vec<f32> = measured
+    let offsets: Vec<f32> = measured
         .iter()
         .zip(&pose.world)
         .filter_map(|(m, wl)| m.map(|z| z - wl[2]))
         .collect();
-    let hips = match median(&mut offsets) {
+    let hips = match median(&offsets) {
         Some(z) => z,
         None => {
-            let mut person: Vec<f32> = (0..w * h)
+            let person: Vec<f32> = (0..w * h)
                 .filter(|i| pose.mask.at(i % w, i / w) > 0.5)
                 .filter_map(|i| depth.values()[i])
                 .collect();
-            median(&mut person).ok_or_else(|| {
+            median(&person).ok_or_else(|| {
                 CameraError::Depth("no depth on the person: landmarks cannot be lifted".into())
             })?
         }

@@ -92,10 +92,10 @@ pub fn person_depth(depth: &DepthImage, mask: &Mask, o: &SurfaceOptions) -> Vec<
                 if !person[i] || prev[i].is_some() {
                     continue;
                 }
-                let mut n: Vec<f32> = neighbours(i, w).filter_map(|j| prev[j]).collect();
+                let n: Vec<f32> = neighbours(i, w).filter_map(|j| prev[j]).collect();
                 if n.len() >= 3 {
-                    n.sort_by(f32::total_cmp);
-                    z[i] = Some(n[n.len() / 2]);
+                    z[i] = same_schemas::stats::median(n.iter().map(|&d| f64::from(d)))
+                        .map(|d| d as f32);
                 }
             }
         }
