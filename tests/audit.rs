@@ -1,12 +1,22 @@
-//! `same audit` on a real demo session: the recording of the whole chain (triage, cloud CSG,
-//! edge body fit, ARI and ATI, scripted robot) re-runs bit for bit; a flipped byte, a changed
-//! number or a swapped asset hash fails and names the message; a different thread count still
-//! matches and the report says why.
+//! `same audit` on real recordings:
+//! - the default path across processes (router, recorder, edge, cloud with the dense MiniLM
+//!   grounding, robot and triage, each a `same` process) re-runs bit for bit;
+//! - a demo session (the whole chain in one process, BM25 grounding) re-runs bit for bit; a
+//!   flipped byte, a changed number or a swapped asset hash fails and names the message; a
+//!   different thread count still matches and the report says why.
 
 mod demo_session;
+mod support;
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::Command;
+use std::time::Duration;
+
+use same_agents::demo;
+use same_agents::runtime::Mode;
+use same_agents::runtime::liveliness::Presence;
+use same_schemas::AgentRole;
+use support::{endpoint, free_port, open, spawn, spawn_piped};
 
 use same_recordings::{RecordedMessage, RecordingReader, RecordingWriter, WriterOptions};
 use same_schemas::{AnyMessage, AssetKind, MessageKind};
@@ -68,6 +78,125 @@ fn first_of(file: &Path, kind: MessageKind) -> RecordedMessage {
         .into_iter()
         .find(|m| m.kind() == Some(kind))
         .expect("a message of the kind")
+}
+
+/// The deployed chain, each agent a process of the real binary, recorded by `same record`
+/// (stopped by SIGTERM, as systemd stops it) and audited by `same audit` with its default
+/// method (the one the recorded assets name: dense).
+#[test]
+fn a_dense_grounded_recording_made_across_processes_audits_bit_for_bit() {
+    if !support::dense_ready() {
+        return;
+    }
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().to_str().expect("utf-8").to_owned();
+    let ep = endpoint(free_port());
+    let _router = spawn(&["--loopback", "--listen", &ep, "router"]);
+    std::thread::sleep(Duration::from_millis(300));
+    let client = |verb: &[&str]| {
+        let mut a = vec!["--mode", "client", "--no-multicast", "--connect", &ep];
+        a.extend_from_slice(verb);
+        spawn_piped(&a)
+    };
+    let mut recorder = client(&["record", "--out", &out]);
+    let _edge = client(&["edge", "--site", "site-a", "--bed", "bed-1"]);
+    let _cloud = client(&["cloud"]);
+    let mut robot = client(&[
+        "robot", "--site", "site-a", "--bed", "bed-1", "--count", "1", "--json",
+    ]);
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .expect("runtime");
+    let route = same_schemas::Route {
+        site: "site-a".parse().expect("id"),
+        bed: "bed-1".parse().expect("id"),
+        session: "s-audit".parse().expect("id"),
+    };
+    runtime.block_on(async {
+        let bus = open(Mode::Client, std::slice::from_ref(&ep), &[]).await;
+        for role in [
+            AgentRole::Recorder,
+            AgentRole::Cloud,
+            AgentRole::Edge,
+            AgentRole::Robot,
+        ] {
+            let presence = Presence::watch(bus.session(), role).await.expect("watch");
+            assert!(
+                support::eventually(Duration::from_secs(60), || presence.any()).await,
+                "the {role:?} agent is up"
+            );
+        }
+        tokio::time::sleep(Duration::from_millis(500)).await;
+        let model = same_edge::body::BodyModel::committed().expect("body model");
+        let observation =
+            demo::synthetic_observation(&model, bus.envelope(route.clone(), [])).expect("obs");
+        bus.publish(&observation).await.expect("publish");
+    });
+    let triage = support::run(&[
+        "--mode",
+        "client",
+        "--no-multicast",
+        "--connect",
+        &ep,
+        "triage",
+        demo::COMPLAINTS[0],
+        "--site",
+        "site-a",
+        "--bed",
+        "bed-1",
+        "--session",
+        "s-audit",
+        "--wait",
+        "60s",
+        "--json",
+    ]);
+    assert!(
+        triage.status.success(),
+        "same triage: {}",
+        String::from_utf8_lossy(&triage.stdout)
+    );
+    let line = robot.lines().next().expect("a robot line").expect("read");
+    let executed: Value = serde_json::from_str(&line).expect("a JSON line");
+    assert_eq!(executed["executed"], true, "{executed}");
+    // The outcome reaches the recorder before it is stopped.
+    std::thread::sleep(Duration::from_secs(1));
+    let status = recorder.terminate(Duration::from_secs(30));
+    assert!(status.success(), "the recorder stops cleanly on SIGTERM");
+    let files: Vec<PathBuf> = recorder
+        .lines()
+        .map(|l| PathBuf::from(l.expect("recorder output")))
+        .filter(|f| f.to_string_lossy().contains("s-audit"))
+        .collect();
+    assert_eq!(files.len(), 1, "one file for the session: {files:?}");
+
+    let out = Command::new(env!("CARGO_BIN_EXE_same"))
+        .args(["audit", "--json"])
+        .arg(&files[0])
+        .output()
+        .expect("run same audit");
+    let report: Value = serde_json::from_slice(&out.stdout).expect("audit JSON");
+    assert!(out.status.success(), "{report:#}");
+    let checked = report["checked"].as_u64().expect("checked");
+    assert_eq!(report["matches"].as_u64(), Some(checked), "{report:#}");
+    let kinds: Vec<&str> = report["checks"]
+        .as_array()
+        .expect("checks")
+        .iter()
+        .filter_map(|c| c["kind"].as_str())
+        .collect();
+    for kind in ["target", "body", "anatomy", "probe_init"] {
+        assert!(kinds.contains(&kind), "{kind} audited: {kinds:?}");
+    }
+    let assets = report["assets"].to_string();
+    assert!(
+        assets.contains("semantic_db") && assets.contains("minilm"),
+        "the dense grounding's assets are checked: {assets}"
+    );
+    for a in report["assets"].as_array().expect("assets") {
+        assert_eq!(a["available_sha256"], a["recorded_sha256"], "{a}");
+    }
 }
 
 #[test]

@@ -1,6 +1,8 @@
 //! The agents as separate processes of the real `same` binary over loopback Zenoh, around a
-//! `same router`: triage to robot, a cloud agent that restarts, a robot that starts late,
-//! and a flood of complaints across many beds.
+//! `same router`: triage to robot with the default dense (MiniLM) grounding, one complaint
+//! with the local LLM on, and, with the BM25 grounder where only the transport is under test,
+//! a cloud agent that restarts, a robot that starts late and a flood of complaints across
+//! many beds.
 
 mod support;
 
@@ -99,11 +101,16 @@ fn json_lines(robot: &mut Running, n: usize) -> Vec<serde_json::Value> {
         .collect()
 }
 
+/// The default path: `same cloud` as deployed (dense MiniLM grounding over the committed
+/// database, no `--method`).
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn triage_gets_a_probe_initialization_that_the_robot_executes() {
+    if !support::dense_ready() {
+        return;
+    }
     let net = Net::up();
     let _edge = spawn(&net.args(&["edge", "--site", "site-p", "--bed", "bed-1"]));
-    let _cloud = spawn(&net.args(&["cloud", "--method", "lexical"]));
+    let _cloud = spawn(&net.args(&["cloud"]));
     let mut robot = spawn_piped(&net.args(&[
         "robot", "--site", "site-p", "--bed", "bed-1", "--count", "1", "--json", "--ros",
     ]));
@@ -153,6 +160,15 @@ async fn triage_gets_a_probe_initialization_that_the_robot_executes() {
     let answer: serde_json::Value = serde_json::from_slice(&triage.stdout).expect("triage JSON");
     let probe_id = answer["probe_init"]["envelope"]["message_id"].clone();
     assert_eq!(answer["target"]["primary"]["organ"], "liver");
+    assert_eq!(
+        answer["target"]["method"]["mode"], "retrieval",
+        "dense, no LLM"
+    );
+    let assets = answer["target"]["envelope"]["assets"].to_string();
+    assert!(
+        assets.contains("minilm"),
+        "the MiniLM model is named: {assets}"
+    );
     assert!(probe_id.is_string());
 
     let lines = tokio::task::spawn_blocking(move || json_lines(&mut robot, 1))
@@ -175,6 +191,59 @@ async fn triage_gets_a_probe_initialization_that_the_robot_executes() {
     let poses: same_schemas::cdr::PoseArray =
         same_schemas::cdr::decode(&sample.payload().to_bytes()).expect("CDR PoseArray");
     assert!(!poses.poses.is_empty());
+}
+
+/// One complaint through `same cloud --llm on`: the target says the local LLM refined it and
+/// names the model, and the edge still answers with a probe initialization.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn one_complaint_with_the_llm_on_crosses_the_processes() {
+    if !support::llm_ready() {
+        return;
+    }
+    let net = Net::up();
+    let _edge = spawn(&net.args(&["edge", "--site", "site-m", "--bed", "bed-1"]));
+    // SmolLM2 on 2 busy cores: seconds per complaint, so a generous budget.
+    let _cloud = spawn(&net.args(&["cloud", "--llm", "on", "--timeout-s", "240"]));
+    let bus = net.client().await;
+    for role in [AgentRole::Cloud, AgentRole::Edge] {
+        wait_for(&bus, role, true).await;
+    }
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    publish_observation(&bus, &route("site-m", "bed-1", "s-llm")).await;
+    let args: Vec<String> = net
+        .args(&[
+            "triage",
+            demo::COMPLAINTS[0],
+            "--site",
+            "site-m",
+            "--bed",
+            "bed-1",
+            "--session",
+            "s-llm",
+            "--wait",
+            "300s",
+            "--json",
+        ])
+        .into_iter()
+        .map(str::to_owned)
+        .collect();
+    let triage = tokio::task::spawn_blocking(move || {
+        support::run(&args.iter().map(String::as_str).collect::<Vec<_>>())
+    })
+    .await
+    .expect("triage ran");
+    let answer: serde_json::Value = serde_json::from_slice(&triage.stdout).expect("triage JSON");
+    assert!(triage.status.success(), "same triage: {answer:#}");
+    let target = &answer["target"];
+    assert_eq!(target["method"]["mode"], "retrieval_llm", "{target:#}");
+    assert!(
+        target["method"]["model"]
+            .as_str()
+            .is_some_and(|m| m.to_lowercase().contains("smollm2")),
+        "{target:#}"
+    );
+    assert_eq!(target["primary"]["organ"], "liver", "{target:#}");
+    assert!(answer["probe_init"]["envelope"]["message_id"].is_string());
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

@@ -4,8 +4,9 @@
 
 use std::io::{BufRead, BufReader};
 use std::net::TcpListener;
-use std::process::{Child, ChildStdout, Command, Stdio};
-use std::time::Duration;
+use std::process::{Child, ChildStdout, Command, ExitStatus, Stdio};
+use std::sync::OnceLock;
+use std::time::{Duration, Instant};
 
 use same_agents::runtime::{Bus, Mode, ZenohArgs};
 
@@ -63,6 +64,27 @@ impl Running {
         same_agents::memory::resident_bytes(self.0.id())
     }
 
+    /// Asks it to stop as systemd does (SIGTERM) and waits up to `timeout` for it to exit.
+    pub fn terminate(&mut self, timeout: Duration) -> ExitStatus {
+        let sent = Command::new("kill")
+            .arg("-TERM")
+            .arg(self.0.id().to_string())
+            .status()
+            .expect("run kill");
+        assert!(sent.success(), "SIGTERM sent");
+        let deadline = Instant::now() + timeout;
+        loop {
+            if let Some(status) = self.0.try_wait().expect("wait") {
+                return status;
+            }
+            assert!(
+                Instant::now() < deadline,
+                "no exit {timeout:?} after SIGTERM"
+            );
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    }
+
     /// Its standard output, line by line (only for [`spawn_piped`]).
     pub fn lines(&mut self) -> std::io::Lines<BufReader<ChildStdout>> {
         BufReader::new(self.0.stdout.take().expect("spawned with a piped stdout")).lines()
@@ -101,4 +123,38 @@ pub fn spawn_piped(args: &[&str]) -> Running {
 /// Runs `same ARGS` to completion.
 pub fn run(args: &[&str]) -> std::process::Output {
     same(args).output().expect("run same")
+}
+
+/// Whether the default (dense, MiniLM) grounding can run: the MiniLM model is fetched, and the
+/// committed semantic database is embedded into the default index cache
+/// (`~/.cache/same/index`). The embedding is done once per test binary, by one `same ground`,
+/// before any cloud agent starts, so that parallel tests do not each embed it (minutes on 2
+/// cores, cold; `.ci/run` does it in its own step first). Without the model this returns
+/// `false` (the caller skips), and fails under CI.
+pub fn dense_ready() -> bool {
+    static READY: OnceLock<bool> = OnceLock::new();
+    *READY.get_or_init(|| {
+        use same_schemas::local::{FETCH_MODELS, models_dir, require};
+        if require(models_dir().join("minilm/model.safetensors"), FETCH_MODELS).is_none() {
+            return false;
+        }
+        let out = run(&["ground", "pain in the right upper quadrant"]);
+        assert!(
+            out.status.success(),
+            "same ground (dense): {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        true
+    })
+}
+
+/// Whether the local LLM (SmolLM2) is fetched; as [`dense_ready`] otherwise.
+pub fn llm_ready() -> bool {
+    use same_schemas::local::{FETCH_MODELS, models_dir, require};
+    dense_ready()
+        && require(
+            models_dir().join("smollm2/SmolLM2-135M-Instruct.Q4_1.gguf"),
+            FETCH_MODELS,
+        )
+        .is_some()
 }
