@@ -139,3 +139,77 @@ fn models_status_reports_missing_models() {
         "{text}"
     );
 }
+
+/// The session options are listed by the verbs that open a Zenoh session, not by the others;
+/// both placements (before the verb, as the README, the systemd units and the manifests
+/// write it, and after it) parse.
+#[test]
+fn session_options_only_on_zenoh_verbs() {
+    let help = |verb: &str| {
+        let out = same().args([verb, "--help"]).output().expect("run same");
+        assert!(out.status.success(), "same {verb} --help");
+        String::from_utf8(out.stdout).expect("utf8")
+    };
+    for verb in [
+        "ground", "anatomy", "probe", "fit", "synth", "observe", "eval", "train", "build",
+        "inspect", "audit", "recover", "export", "schema", "models", "deploy",
+    ] {
+        let text = help(verb);
+        for option in [
+            "--zenoh-config",
+            "--mode",
+            "--connect",
+            "--listen",
+            "--loopback",
+        ] {
+            assert!(
+                !text.contains(option),
+                "same {verb} --help lists {option}:\n{text}"
+            );
+        }
+    }
+    for verb in [
+        "cloud", "edge", "triage", "robot", "router", "watch", "publish", "record", "replay",
+    ] {
+        let text = help(verb);
+        assert!(
+            text.contains("--zenoh-config") && text.contains("--connect"),
+            "same {verb} --help lists the session options:\n{text}"
+        );
+    }
+    // Before and after the verb, a bad config file is read (and refused) either way.
+    for args in [
+        ["--zenoh-config", "/nonexistent.json5", "router"],
+        ["router", "--zenoh-config", "/nonexistent.json5"],
+    ] {
+        let out = same().args(args).output().expect("run same");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{args:?}");
+        assert!(
+            stderr.contains("reading Zenoh config /nonexistent.json5"),
+            "{args:?}: {stderr}"
+        );
+    }
+}
+
+/// Logs written to a file or a pipe carry no ANSI colour codes.
+#[test]
+fn logs_to_a_pipe_are_plain_text() {
+    let mut router = same()
+        .args(["--loopback", "router"])
+        .env("SAME_LOG", "debug")
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn same router");
+    std::thread::sleep(Duration::from_millis(1500));
+    router.kill().expect("kill");
+    let out = router.wait_with_output().expect("wait");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("DEBUG") || stderr.contains("INFO"),
+        "{stderr}"
+    );
+    assert!(!stderr.contains('\u{1b}'), "escape codes in {stderr:?}");
+}

@@ -13,7 +13,6 @@ use same_cloud::eval::report::{EvalAssets, evaluate, markdown};
 use same_cloud::eval::systems::SystemKind;
 use same_cloud::llm::{LlmBudget, LlmConfig};
 
-use crate::models;
 
 /// Options of `same eval`.
 #[derive(Debug, clap::Args)]
@@ -137,7 +136,10 @@ fn run_csg(args: &CsgArgs) -> anyhow::Result<ExitCode> {
     } else {
         args.systems.iter().map(|&s| s.into()).collect()
     };
-    let dir = args.models_dir.clone().unwrap_or_else(models::default_dir);
+    let dir = args
+        .models_dir
+        .clone()
+        .unwrap_or_else(same_schemas::local::models_dir);
     let assets = EvalAssets {
         database: Database::committed()?,
         minilm: dir.join("minilm"),
@@ -150,7 +152,12 @@ fn run_csg(args: &CsgArgs) -> anyhow::Result<ExitCode> {
         },
         semantic: args.semantic.clone(),
     };
-    let (runs, info) = evaluate(&assets, &systems, &items)?;
+    let bar = super::progress::bar(
+        (systems.len() * items.len()) as u64,
+        "grounding the evaluation items",
+    );
+    let (runs, info) = evaluate(&assets, &systems, &items, &mut || bar.inc(1))?;
+    bar.finish_and_clear();
     if let Some(folder) = &args.predictions {
         std::fs::create_dir_all(folder)
             .with_context(|| format!("creating {}", folder.display()))?;

@@ -46,14 +46,17 @@ pub fn run_ari(args: &AriArgs) -> anyhow::Result<ExitCode> {
         seed: args.seed,
         ..Protocol::default()
     };
+    let spinner = super::progress::spinner();
+    spinner.set_message("importing the phantoms");
     let mut phantoms = phantoms::import(&args.data)?;
     phantoms.leave_out(&args.ablation)?;
     let out = run(
         &phantoms.subjects,
         &phantoms.training_only,
         &protocol,
-        |step| eprintln!("{step}"),
+        |step| spinner.set_message(step.to_string()),
     )?;
+    spinner.finish_and_clear();
     let command = format!(
         "same eval ari --virtual {} --virtual-training {} --seed {}",
         args.virtual_per_subject, args.virtual_training, args.seed

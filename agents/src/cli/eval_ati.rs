@@ -41,14 +41,17 @@ pub fn run(args: &AtiArgs) -> anyhow::Result<ExitCode> {
         seed: args.seed,
         ..Protocol::default()
     };
+    let spinner = super::progress::spinner();
+    spinner.set_message("importing the phantoms");
     let mut phantoms = phantoms::import(&args.data)?;
     phantoms.leave_out(&args.ablation)?;
     let run = cohort::run(
         &phantoms.subjects,
         &phantoms.training_only,
         &protocol,
-        |step| eprintln!("{step}"),
+        |step| spinner.set_message(step.to_string()),
     )?;
+    spinner.finish_and_clear();
     let command = format!(
         "same eval ati --trials {} --virtual-trials {} --seed {}",
         args.trials, args.virtual_trials, args.seed

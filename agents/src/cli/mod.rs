@@ -20,6 +20,7 @@ mod models;
 mod observe;
 mod phantoms;
 mod probe;
+mod progress;
 mod publish;
 mod record;
 mod recover;
@@ -44,31 +45,63 @@ use crate::runtime::{ZenohArgs, logging};
 #[derive(Debug, Parser)]
 #[command(name = "same", version, about, propagate_version = true)]
 pub struct Cli {
+    /// The session options of the verbs that talk Zenoh, before the verb
+    /// (`same --zenoh-config FILE cloud`); after the verb they override these.
     #[command(flatten)]
     pub zenoh: ZenohArgs,
     #[command(subcommand)]
     pub command: Command,
 }
 
+/// A verb that opens a Zenoh session: its session options (listed in its `--help`) and its
+/// own arguments. Verbs without a session take their arguments alone, so their `--help`
+/// lists no session options.
+#[derive(Debug, clap::Args)]
+pub struct OnBus<A: clap::Args> {
+    #[command(flatten)]
+    pub zenoh: ZenohArgs,
+    #[command(flatten)]
+    pub args: A,
+}
+
+impl<A: clap::Args> OnBus<A> {
+    /// The session options: those after the verb, else those before it.
+    fn session(&self, before: &ZenohArgs) -> ZenohArgs {
+        let after = &self.zenoh;
+        let list = |a: &Vec<String>, b: &Vec<String>| (if a.is_empty() { b } else { a }).clone();
+        ZenohArgs {
+            zenoh_config: after
+                .zenoh_config
+                .clone()
+                .or_else(|| before.zenoh_config.clone()),
+            mode: after.mode.or(before.mode),
+            connect: list(&after.connect, &before.connect),
+            listen: list(&after.listen, &before.listen),
+            no_multicast: after.no_multicast || before.no_multicast,
+            loopback: after.loopback || before.loopback,
+        }
+    }
+}
+
 /// The verbs.
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Run the cloud agent: complaints in, grounded targets out (CSG).
-    Cloud(agents::CloudArgs),
+    Cloud(OnBus<agents::CloudArgs>),
     /// Run the edge agent of one bed: observations and targets in, anatomy and probe poses out.
-    Edge(agents::EdgeArgs),
+    Edge(OnBus<agents::EdgeArgs>),
     /// Publish a complaint for a bed and wait for its target and probe initialization.
-    Triage(triage::Args),
+    Triage(OnBus<triage::Args>),
     /// Run the robot-side client of one bed: check, execute and report probe poses.
-    Robot(robot::Args),
+    Robot(OnBus<robot::Args>),
     /// Run the whole chain in one process (triage, cloud, edge, robot, recorder) and record it.
     Demo(demo::Args),
     /// Run an in-process Zenoh router.
-    Router(router::Args),
+    Router(OnBus<router::Args>),
     /// Pretty-print live messages.
-    Watch(watch::Args),
+    Watch(OnBus<watch::Args>),
     /// Validate a message file, then put it on its key.
-    Publish(publish::Args),
+    Publish(OnBus<publish::Args>),
     /// Print the JSON Schemas of the messages (or an example message).
     Schema(schema::Args),
     /// Fetch or check the pinned models.
@@ -80,7 +113,7 @@ pub enum Command {
     /// Ground a complaint (CSG) offline: organ, task and locations with evidence.
     Ground(ground::Args),
     /// Record live messages to MCAP (rotating per session and size).
-    Record(record::Args),
+    Record(OnBus<record::Args>),
     /// Summarise a recording: channels, counts, sessions, metadata, pipeline chains.
     Inspect(inspect::Args),
     /// Rewrite a truncated recording into a valid one, keeping every complete chunk.
@@ -98,7 +131,7 @@ pub enum Command {
     /// Re-run the stages from a recording's inputs and compare every output's content.
     Audit(audit::Args),
     /// Republish a recording's inputs (or everything) with the original timing.
-    Replay(replay::Args),
+    Replay(OnBus<replay::Args>),
     /// Export the executed poses of recordings as a JSONL dataset.
     Export(export::Args),
     /// Benchmarks (`same bench record`, `same bench e2e`).
@@ -148,16 +181,16 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     runtime.block_on(async move {
         match cli.command {
             Command::Demo(args) => demo::run(args).await,
-            Command::Cloud(args) => agents::run_cloud(&cli.zenoh, args).await,
-            Command::Edge(args) => agents::run_edge(&cli.zenoh, args).await,
-            Command::Router(args) => router::run(&cli.zenoh, args).await,
-            Command::Triage(args) => triage::run(&cli.zenoh, args).await,
-            Command::Robot(args) => robot::run(&cli.zenoh, args).await,
-            Command::Watch(args) => watch::run(&cli.zenoh, args).await,
-            Command::Publish(args) => publish::run(&cli.zenoh, args).await,
-            Command::Record(args) => record::run(&cli.zenoh, args).await,
+            Command::Cloud(v) => agents::run_cloud(&v.session(&cli.zenoh), v.args).await,
+            Command::Edge(v) => agents::run_edge(&v.session(&cli.zenoh), v.args).await,
+            Command::Router(v) => router::run(&v.session(&cli.zenoh), v.args).await,
+            Command::Triage(v) => triage::run(&v.session(&cli.zenoh), v.args).await,
+            Command::Robot(v) => robot::run(&v.session(&cli.zenoh), v.args).await,
+            Command::Watch(v) => watch::run(&v.session(&cli.zenoh), v.args).await,
+            Command::Publish(v) => publish::run(&v.session(&cli.zenoh), v.args).await,
+            Command::Record(v) => record::run(&v.session(&cli.zenoh), v.args).await,
             Command::Audit(args) => audit::run(args).await,
-            Command::Replay(args) => replay::run(&cli.zenoh, args).await,
+            Command::Replay(v) => replay::run(&v.session(&cli.zenoh), v.args).await,
             Command::Schema(_)
             | Command::Models(_)
             | Command::Inspect(_)

@@ -32,23 +32,23 @@ impl Mode {
 #[derive(Debug, Clone, Default, clap::Args)]
 pub struct ZenohArgs {
     /// Zenoh json5 configuration file.
-    #[arg(long, env = "SAME_ZENOH_CONFIG", value_name = "FILE", global = true)]
+    #[arg(long, env = "SAME_ZENOH_CONFIG", value_name = "FILE")]
     pub zenoh_config: Option<PathBuf>,
     /// Session mode (overrides the file).
-    #[arg(long, env = "SAME_ZENOH_MODE", value_enum, global = true)]
+    #[arg(long, env = "SAME_ZENOH_MODE", value_enum)]
     pub mode: Option<Mode>,
     /// Endpoint to connect to, e.g. `tcp/127.0.0.1:7447` (repeatable).
-    #[arg(long, env = "SAME_ZENOH_CONNECT", value_delimiter = ',', global = true)]
+    #[arg(long, env = "SAME_ZENOH_CONNECT", value_delimiter = ',')]
     pub connect: Vec<String>,
     /// Endpoint to listen on, e.g. `tcp/0.0.0.0:7447` (repeatable).
-    #[arg(long, env = "SAME_ZENOH_LISTEN", value_delimiter = ',', global = true)]
+    #[arg(long, env = "SAME_ZENOH_LISTEN", value_delimiter = ',')]
     pub listen: Vec<String>,
     /// Turn multicast scouting off (peers then meet only through `--connect`).
-    #[arg(long, env = "SAME_ZENOH_NO_MULTICAST", global = true)]
+    #[arg(long, env = "SAME_ZENOH_NO_MULTICAST")]
     pub no_multicast: bool,
     /// Loopback only: multicast scouting off and, without `--listen`, listen on
     /// `tcp/127.0.0.1:0`.
-    #[arg(long, env = "SAME_ZENOH_LOOPBACK", global = true)]
+    #[arg(long, env = "SAME_ZENOH_LOOPBACK")]
     pub loopback: bool,
 }
 

@@ -1,4 +1,7 @@
-//! `tracing` logs to stderr, filtered by `SAME_LOG` (or `RUST_LOG`), default `info`.
+//! `tracing` logs to stderr, filtered by `SAME_LOG` (or `RUST_LOG`), default `info`; coloured
+//! only when stderr is a terminal (`same demo > log 2>&1` writes plain text).
+
+use std::io::IsTerminal as _;
 
 use tracing_subscriber::EnvFilter;
 
@@ -10,5 +13,6 @@ pub fn init() {
     let _ = tracing_subscriber::fmt()
         .with_env_filter(EnvFilter::new(filter))
         .with_writer(std::io::stderr)
+        .with_ansi(std::io::stderr().is_terminal())
         .try_init();
 }
