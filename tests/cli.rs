@@ -150,6 +150,12 @@ fn session_options_only_on_zenoh_verbs() {
         assert!(out.status.success(), "same {verb} --help");
         String::from_utf8(out.stdout).expect("utf8")
     };
+    // Whether the help lists `option` (as the first word of a line: `--mode` is not
+    // `--models-dir`).
+    let lists = |text: &str, option: &str| {
+        text.lines()
+            .any(|l| l.trim_start().split([' ', ',', '=']).next() == Some(option))
+    };
     for verb in [
         "ground", "anatomy", "probe", "fit", "synth", "observe", "eval", "train", "build",
         "inspect", "audit", "recover", "export", "schema", "models", "deploy",
@@ -163,7 +169,7 @@ fn session_options_only_on_zenoh_verbs() {
             "--loopback",
         ] {
             assert!(
-                !text.contains(option),
+                !lists(&text, option),
                 "same {verb} --help lists {option}:\n{text}"
             );
         }
@@ -173,7 +179,7 @@ fn session_options_only_on_zenoh_verbs() {
     ] {
         let text = help(verb);
         assert!(
-            text.contains("--zenoh-config") && text.contains("--connect"),
+            lists(&text, "--zenoh-config") && lists(&text, "--connect"),
             "same {verb} --help lists the session options:\n{text}"
         );
     }

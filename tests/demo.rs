@@ -82,3 +82,40 @@ async fn different_complaints_give_different_targets_and_a_full_recording() {
         "{text}"
     );
 }
+
+/// Quality floor: with the default dense grounding (as `same demo` runs it), the demo's
+/// complaints ground to the organs the README documents: a liver case, a right-kidney case
+/// and an ambiguous one, flagged as low-confidence.
+///
+/// Measured: the liver case grounds to the liver; the right-flank case to three organs of
+/// nearly equal confidence, `kidney_left` 0.331 first, `ureter` 0.331, `kidney_right` 0.329
+/// (retrieval does not weigh the complaint's side), so the floor asks for the right kidney
+/// among its targets and a kidney or ureter first, not for the right kidney first.
+#[test]
+fn the_demo_complaints_ground_to_their_documented_organs() {
+    use same_agents::cli::ground::{Method, load_grounder};
+    use same_schemas::local::{FETCH_MODELS, models_dir, require};
+    if require(models_dir().join("minilm/model.safetensors"), FETCH_MODELS).is_none() {
+        return;
+    }
+    let grounder = load_grounder(Method::Dense, None, None)
+        .expect("dense grounder")
+        .grounder;
+    let ground = |text: &str| grounder.ground(text).expect("grounded");
+    let liver = ground(demo::COMPLAINTS[0]);
+    assert_eq!(liver.primary.organ.as_str(), "liver", "{liver:?}");
+    assert!(!liver.low_confidence, "{liver:?}");
+    let kidney = ground(demo::COMPLAINTS[1]);
+    let organs: Vec<&str> = kidney.targets().map(|t| t.organ.as_str()).collect();
+    assert!(organs.contains(&"kidney_right"), "{organs:?}");
+    assert!(
+        ["kidney_right", "kidney_left", "ureter"].contains(&organs[0]),
+        "{organs:?}"
+    );
+    assert!(!kidney.low_confidence, "{kidney:?}");
+    let vague = ground(demo::COMPLAINTS[2]);
+    assert!(
+        vague.low_confidence,
+        "the ambiguous complaint is flagged: {vague:?}"
+    );
+}

@@ -25,6 +25,12 @@ const TABLE: &str = "id\tname\tgroup
 
 const VOXEL_M: f64 = 0.005;
 
+/// Quality floor (a regression guard, not a target): SAMe's mean centroid error over every
+/// scored case-organ pair of the smoke protocol must stay under this, metres. Measured
+/// 25.6 mm over 30 pairs (2026-12-22); the bound leaves a 35 % margin (docs/ci-budget.md,
+/// "Quality floors").
+const SMOKE_MEAN_CENTROID_ERROR_M: f64 = 0.035;
+
 /// A synthetic trunk (body axes, metres) scaled by `s`, with the liver lowered by `drop_m`:
 /// an elliptic-cylinder body, a liver, kidneys, a spleen and a bladder.
 fn phantom_labels(s: f64, drop_m: f64) -> LabelVolume {
@@ -151,6 +157,25 @@ fn smoke_eval_on_synthetic_phantoms() {
             }
         }
     }
+
+    // The quality floor.
+    let same: Vec<f64> = out
+        .records
+        .iter()
+        .filter(|r| r.method == Method::Same)
+        .map(|r| r.score.centroid_error_m)
+        .collect();
+    let mean = same.iter().sum::<f64>() / same.len() as f64;
+    println!(
+        "SAMe mean centroid error {:.2} mm over {} pairs (floor {:.1} mm)",
+        mean * 1e3,
+        same.len(),
+        SMOKE_MEAN_CENTROID_ERROR_M * 1e3
+    );
+    assert!(
+        mean < SMOKE_MEAN_CENTROID_ERROR_M,
+        "SAMe's mean centroid error {mean} m is over the floor {SMOKE_MEAN_CENTROID_ERROR_M} m"
+    );
 
     let md = report::tables(&out);
     for needle in [

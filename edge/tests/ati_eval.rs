@@ -29,6 +29,12 @@ const TABLE: &str = "id\tname\tgroup
 
 const VOXEL_M: f64 = 0.005;
 
+/// Quality floor (a regression guard, not a target): SAMe's liver hit rate (any SAMe target
+/// of a trial reaching the organ) on the smoke protocol must stay above this. Measured
+/// 1.000 (6 of 6 trials, 2026-12-22); the bound lets two of the six trials miss
+/// (docs/ci-budget.md, "Quality floors").
+const SMOKE_LIVER_HIT_RATE: f64 = 0.6;
+
 /// A synthetic trunk (body axes, metres) scaled by `s`: an elliptic-cylinder body, a liver,
 /// kidneys, lungs, a banded rib cage, a spine, a sternum, a pelvic ring and a sacrum.
 fn phantom_labels(s: f64) -> LabelVolume {
@@ -140,6 +146,16 @@ fn smoke_eval_on_synthetic_phantoms() {
     // The synthetic liver is large and anterior: SAMe reaches it in some trial.
     let any = report::hit_rate(&out.records, liver, None, protocol.hit_share, |_| true);
     assert!(any.hits > 0, "{any:?}");
+    println!(
+        "SAMe liver hit rate {:.3} ({} of {} trials; floor {SMOKE_LIVER_HIT_RATE})",
+        any.value(),
+        any.hits,
+        any.n
+    );
+    assert!(
+        any.value() > SMOKE_LIVER_HIT_RATE,
+        "SAMe's liver hit rate {any:?} is under the floor {SMOKE_LIVER_HIT_RATE}"
+    );
     let md = report::tables(&out.records, &protocol);
     for needle in [
         "SAMe Hit",

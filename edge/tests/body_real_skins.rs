@@ -1,4 +1,6 @@
-//! Fits to real skins checked against real bones (needs `../shared`; ignored in CI):
+//! Fits to real skins checked against real bones (need `../shared`; under CI its absence
+//! fails them). In CI: [`icrp_am_skin_fit_hips_against_femoral_heads`], one phantom, the skin
+//! alone, with a femoral-head error bound. Ignored (minutes):
 //!
 //! * ICRP 110 AM and AF: the skin and the femoral-head centres from the ARI volume importer
 //!   (`ari::import`, bone keypoints of `import::keypoints`); the body model is fitted to the
@@ -32,6 +34,55 @@ fn shared() -> PathBuf {
 
 fn head(model: &BodyModel, fitted: &FittedBody<'_>, name: &str) -> Point3<f64> {
     fitted.joint_heads().expect("joint heads")[model.joint_index(name).expect("joint")]
+}
+
+/// Bound on each fitted hip centre's distance from its femoral-head centre, ICRP AM, skin
+/// alone, metres: a regression guard from the measured value (61.9 mm left, 61.8 mm right,
+/// 2026-12-22) with a margin of about 20 %.
+const AM_SKIN_HIP_BOUND_M: f64 = 0.075;
+
+/// The CI form of [`icrp_hips_against_femoral_heads`]: ICRP AM only, the body model fitted
+/// to its skin alone (no keypoints), each fitted hip centre within [`AM_SKIN_HIP_BOUND_M`]
+/// of the femoral-head centre of the ARI volume importer.
+#[test]
+fn icrp_am_skin_fit_hips_against_femoral_heads() {
+    let Some(dir) =
+        same_schemas::local::require(shared().join("icrp110"), same_schemas::local::SHARED)
+    else {
+        return;
+    };
+    let model = BodyModel::committed().unwrap();
+    let t = std::time::Instant::now();
+    let subject = nifti_subject(
+        "AM",
+        &dir.join("AM.nii.gz"),
+        &dir.join("labels.tsv"),
+        TableKind::Icrp,
+        &ImportConfig::default(),
+    )
+    .unwrap();
+    let surface = subject.skin.as_ref().expect("skin");
+    let skin = TriMesh::new("AM", surface.vertices(), surface.triangles()).unwrap();
+    let import_s = t.elapsed().as_secs_f64();
+    let t = std::time::Instant::now();
+    let fitted = fit_skin(&model, &skin, &FitOptions::default()).unwrap();
+    let fit_s = t.elapsed().as_secs_f64();
+    for (joint, truth) in [
+        ("upperleg01.L", Joint::LeftHip),
+        ("upperleg01.R", Joint::RightHip),
+    ] {
+        let truth = subject.skeleton.get(truth).expect("femoral head");
+        let d = (head(&model, &fitted, joint) - truth).norm();
+        println!(
+            "ICRP AM skin only: {joint} {:.1} mm from the femoral head (bound {:.0} mm); import {import_s:.1} s, fit {fit_s:.1} s",
+            d * 1e3,
+            AM_SKIN_HIP_BOUND_M * 1e3
+        );
+        assert!(
+            d < AM_SKIN_HIP_BOUND_M,
+            "{joint}: {d} m from the femoral head"
+        );
+    }
 }
 
 #[test]

@@ -98,7 +98,7 @@ fn synthetic_frame_observation_matches_the_rendered_body() {
         model.skin_triangles().to_vec(),
     )
     .unwrap();
-    let mut d: Vec<f64> = mesh
+    let d: Vec<f64> = mesh
         .vertices
         .iter()
         .map(|v| {
@@ -145,7 +145,7 @@ fn synthetic_frame_observation_matches_the_rendered_body() {
             errors.push((k.name, e));
         }
     }
-    let mut e: Vec<f64> = errors.iter().map(|(_, e)| *e).collect();
+    let e: Vec<f64> = errors.iter().map(|(_, e)| *e).collect();
     let (m50, m_max) = (percentile(&e, 0.5), percentile(&e, 1.0));
     println!(
         "lifted landmarks vs rendered keypoints ({} measured, matched): median {:.1} mm, max {:.1} mm",

@@ -13,7 +13,6 @@ use same_cloud::eval::report::{EvalAssets, evaluate, markdown};
 use same_cloud::eval::systems::SystemKind;
 use same_cloud::llm::{LlmBudget, LlmConfig};
 
-
 /// Options of `same eval`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
