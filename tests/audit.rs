@@ -98,7 +98,10 @@ fn a_dense_grounded_recording_made_across_processes_audits_bit_for_bit() {
         a.extend_from_slice(verb);
         spawn_piped(&a)
     };
-    let mut recorder = client(&["record", "--out", &out]);
+    // A session's file is finished after 15 s of quiet (longer than any gap inside the
+    // chain on 2 busy cores), so the test can wait for it whole: on SIGTERM the recorder
+    // finishes its files at once, without writing what it has received but not yet taken.
+    let mut recorder = client(&["record", "--out", &out, "--idle-close-s", "15"]);
     let _edge = client(&["edge", "--site", "site-a", "--bed", "bed-1"]);
     let _cloud = client(&["cloud"]);
     let mut robot = client(&[
@@ -160,8 +163,31 @@ fn a_dense_grounded_recording_made_across_processes_audits_bit_for_bit() {
     let line = robot.lines().next().expect("a robot line").expect("read");
     let executed: Value = serde_json::from_str(&line).expect("a JSON line");
     assert_eq!(executed["executed"], true, "{executed}");
-    // The outcome reaches the recorder before it is stopped.
-    std::thread::sleep(Duration::from_secs(1));
+    // Wait for the session's file to be finished (it opens) with the whole chain in it, up
+    // to the outcome, then stop the recorder.
+    let whole = |f: &Path| {
+        RecordingReader::open(f).is_ok_and(|r| {
+            let kinds: Vec<_> = r
+                .messages()
+                .map(|m| m.iter().filter_map(|m| m.kind()).collect())
+                .unwrap_or_default();
+            [MessageKind::ProbeInit, MessageKind::Outcome]
+                .iter()
+                .all(|k| kinds.contains(k))
+        })
+    };
+    let deadline = std::time::Instant::now() + Duration::from_secs(180);
+    while !std::fs::read_dir(dir.path())
+        .expect("recordings")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .any(|f| f.to_string_lossy().contains("s-audit") && whole(&f))
+    {
+        assert!(
+            std::time::Instant::now() < deadline,
+            "no finished recording of the session with its probe and outcome"
+        );
+        std::thread::sleep(Duration::from_millis(500));
+    }
     let status = recorder.terminate(Duration::from_secs(30));
     assert!(status.success(), "the recorder stops cleanly on SIGTERM");
     let files: Vec<PathBuf> = recorder
@@ -169,11 +195,15 @@ fn a_dense_grounded_recording_made_across_processes_audits_bit_for_bit() {
         .map(|l| PathBuf::from(l.expect("recorder output")))
         .filter(|f| f.to_string_lossy().contains("s-audit"))
         .collect();
-    assert_eq!(files.len(), 1, "one file for the session: {files:?}");
+    // The chain's file.
+    let file = files
+        .iter()
+        .find(|f| whole(f))
+        .unwrap_or_else(|| panic!("the recorder lists the session's file: {files:?}"));
 
     let out = Command::new(env!("CARGO_BIN_EXE_same"))
         .args(["audit", "--json"])
-        .arg(&files[0])
+        .arg(file)
         .output()
         .expect("run same audit");
     let report: Value = serde_json::from_slice(&out.stdout).expect("audit JSON");
@@ -189,11 +219,13 @@ fn a_dense_grounded_recording_made_across_processes_audits_bit_for_bit() {
     for kind in ["target", "body", "anatomy", "probe_init"] {
         assert!(kinds.contains(&kind), "{kind} audited: {kinds:?}");
     }
-    let assets = report["assets"].to_string();
+    let method = report["method"].as_str().expect("method");
     assert!(
-        assets.contains("semantic_db") && assets.contains("minilm"),
-        "the dense grounding's assets are checked: {assets}"
+        method.contains("dense") && method.contains("from the recorded MiniLM model asset"),
+        "the audit re-grounds densely because the targets name MiniLM: {method}"
     );
+    let assets = report["assets"].to_string();
+    assert!(assets.contains("semantic_db"), "{assets}");
     for a in report["assets"].as_array().expect("assets") {
         assert_eq!(a["available_sha256"], a["recorded_sha256"], "{a}");
     }

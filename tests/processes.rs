@@ -21,6 +21,9 @@ use same_schemas::{
 };
 use support::{Running, endpoint, free_port, open, spawn, spawn_piped};
 
+/// Held by the tests whose cloud agent loads a model, one at a time.
+static HEAVY: tokio::sync::Mutex<()> = tokio::sync::Mutex::const_new(());
+
 /// A router and the client flags that reach it.
 struct Net {
     _router: Running,
@@ -63,7 +66,8 @@ async fn wait_for(bus: &Bus, role: AgentRole, alive: bool) {
         .await
         .expect("watch liveliness");
     assert!(
-        support::eventually(Duration::from_secs(60), || presence.any() == alive).await,
+        // Generous: the model-loading agents of the other tests share the 2 cores.
+        support::eventually(Duration::from_secs(150), || presence.any() == alive).await,
         "the {role:?} agent is {}",
         if alive { "up" } else { "down" }
     );
@@ -108,6 +112,7 @@ async fn triage_gets_a_probe_initialization_that_the_robot_executes() {
     if !support::dense_ready() {
         return;
     }
+    let _heavy = HEAVY.lock().await;
     let net = Net::up();
     let _edge = spawn(&net.args(&["edge", "--site", "site-p", "--bed", "bed-1"]));
     let _cloud = spawn(&net.args(&["cloud"]));
@@ -200,6 +205,8 @@ async fn one_complaint_with_the_llm_on_crosses_the_processes() {
     if !support::llm_ready() {
         return;
     }
+    // SmolLM2 takes the cores for a while: not beside the other model-loading test.
+    let _heavy = HEAVY.lock().await;
     let net = Net::up();
     let _edge = spawn(&net.args(&["edge", "--site", "site-m", "--bed", "bed-1"]));
     // SmolLM2 on 2 busy cores: seconds per complaint, so a generous budget.

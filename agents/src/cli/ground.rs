@@ -114,6 +114,14 @@ pub fn load_grounder_with(
                 dir.display()
             );
             let embedder = MiniLm::load(&dir.join("minilm"))?;
+            // The embedder is an asset of every dense target (and how `same audit` knows
+            // the recording was grounded densely): its digest over the model folder's files.
+            assets.push(same_schemas::AssetRef {
+                kind: same_schemas::AssetKind::Model,
+                name: "all-minilm-l6-v2".into(),
+                version: "1".into(),
+                sha256: embedder.digest().to_owned(),
+            });
             Grounder::dense(units, embedder, &CacheLocation::Default)?
         }
     };
