@@ -5,8 +5,6 @@
 //! kind's limit ([`limits::max_payload_bytes`]) before it parses anything, and `encode`
 //! refuses to produce a payload past it, so no valid message is longer.
 
-use sha2::{Digest, Sha256};
-
 use crate::error::{DecodeError, ValidationError, Violation};
 use crate::ids::MessageId;
 use crate::kind::MessageKind;
@@ -101,7 +99,7 @@ pub fn content<M: serde::Serialize>(message: &M) -> serde_json::Value {
 /// SHA-256 (lowercase hex) of the message's content in canonical JSON (sorted keys).
 pub fn content_digest<M: serde::Serialize>(message: &M) -> String {
     let bytes = serde_json::to_vec(&content(message)).expect("values serialize");
-    hex::encode(Sha256::digest(bytes))
+    crate::digest::sha256_hex(bytes)
 }
 
 #[cfg(test)]

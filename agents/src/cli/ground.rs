@@ -104,7 +104,7 @@ pub fn load_grounder_with(
     };
     let mut assets = vec![db_asset(&db)?];
     let units = db.units().to_vec();
-    let dir = models_dir.unwrap_or_else(models::default_dir);
+    let dir = models_dir.unwrap_or_else(same_schemas::local::models_dir);
     let grounder = match method {
         Method::Lexical => Grounder::lexical(units),
         Method::Dense => {
@@ -114,6 +114,14 @@ pub fn load_grounder_with(
                 dir.display()
             );
             let embedder = MiniLm::load(&dir.join("minilm"))?;
+            // The embedder is an asset of every dense target (and how `same audit` knows
+            // the recording was grounded densely): its digest over the model folder's files.
+            assets.push(same_schemas::AssetRef {
+                kind: same_schemas::AssetKind::Model,
+                name: "all-minilm-l6-v2".into(),
+                version: "1".into(),
+                sha256: embedder.digest().to_owned(),
+            });
             Grounder::dense(units, embedder, &CacheLocation::Default)?
         }
     };
