@@ -11,6 +11,7 @@ pub mod demo;
 pub mod edge_agent;
 pub mod edge_camera;
 pub mod edge_stages;
+pub mod fuzz;
 pub mod memory;
 pub mod models;
 pub mod recorder;

@@ -36,6 +36,7 @@ fn bench(c: &mut Criterion) {
         .with_conv_path(ConvPath::Candle);
     let photo = image::read_png(
         &PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/camera/astronaut.png"),
+        &Default::default(),
     )
     .expect("test image");
     let det_in = photo.nearest_tensor(224, 2.0 / 255.0, -1.0);

@@ -53,8 +53,11 @@ pub use attachment::AttachmentRole;
 pub use channel::ChannelKind;
 pub use compare::{Comparison, Difference, Tolerance, compare_content, compare_values};
 pub use metadata::{MetadataError, RecordingMetadata};
-pub use reader::{ReadError, RecordedAttachment, RecordedMessage, RecordingReader, Summary};
-pub use recover::{RecoverError, RecoverReport, recover, recover_file};
+pub use reader::{
+    MessageStream, ReadError, ReadOptions, RecordedAttachment, RecordedMessage, RecordingReader,
+    Summary,
+};
+pub use recover::{RecoverError, RecoverReport, recover, recover_file, recover_stream};
 pub use replay::{Replay, ReplayItem, ReplayOptions, ReplayRate, ReplaySelection};
 pub use rotate::{ConfigAttachment, RotatingWriter, RotationPolicy};
 pub use scene::{SceneMessage, SceneOptions, SceneRecorder, anatomy_scene, body_frame};

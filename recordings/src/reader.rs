@@ -1,10 +1,21 @@
 //! [`RecordingReader`]: messages, metadata, attachments and a summary of a finished recording.
 //!
-//! The file is read into memory whole. A file without its summary (cut off by a crash) is
-//! refused with [`ReadError::NoSummary`]: run [`crate::recover::recover`] on it first.
+//! The file is never read into memory whole: [`RecordingReader::open`] reads its summary
+//! section, and [`RecordingReader::stream`] decompresses one chunk at a time, so memory does
+//! not grow with the file. Every length and offset is bounded before it is used
+//! ([`ReadOptions`]): records (inside chunks too) by [`ReadOptions::record_length_limit`],
+//! and the summary's chunk, attachment and metadata indexes by the file's length. A file
+//! without its summary (cut off by a crash) is refused with [`ReadError::NoSummary`]: run
+//! [`crate::recover::recover`] on it first.
 
-use std::collections::{BTreeMap, BTreeSet};
-use std::path::Path;
+use std::collections::{BTreeMap, BTreeSet, HashMap};
+use std::fs::File;
+use std::io::{Cursor, Read, Seek, SeekFrom};
+use std::path::{Path, PathBuf};
+
+use mcap::records::Record;
+use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
+use mcap::sans_io::summary_reader::{SummaryReadEvent, SummaryReader, SummaryReaderOptions};
 
 use same_schemas::{AnyMessage, DecodeError, MessageKey, MessageKind, SessionId};
 
@@ -24,6 +35,23 @@ pub enum ReadError {
     Mcap(#[from] mcap::McapError),
     #[error("the recording has no summary section (was it cut off? run `same recover` on it)")]
     NoSummary,
+    /// A summary index points outside the file.
+    #[error("{what} at offset {offset} + {length} bytes lies outside the {file_len}-byte file")]
+    BadIndex {
+        what: &'static str,
+        offset: u64,
+        length: u64,
+        file_len: u64,
+    },
+    /// A record (or a chunk's content) longer than [`ReadOptions::record_length_limit`].
+    #[error("{what} of {length} bytes is longer than the {limit}-byte record limit")]
+    TooLong {
+        what: &'static str,
+        length: u64,
+        limit: u64,
+    },
+    #[error("reading the recording: {0}")]
+    Io(#[from] std::io::Error),
     #[error(transparent)]
     Metadata(#[from] MetadataError),
 }
@@ -118,28 +146,149 @@ impl Summary {
     }
 }
 
-/// A finished recording, in memory.
+/// Bounds a [`RecordingReader`] applies before it allocates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ReadOptions {
+    /// Longest record read, bytes: any record, a record inside a chunk, and a chunk's
+    /// compressed and uncompressed content. The default, 128 MiB, holds the largest valid
+    /// message (a 64 MiB camera frame is about 86 MiB as base64 JSON) and its chunk.
+    pub record_length_limit: u64,
+}
+
+impl Default for ReadOptions {
+    fn default() -> Self {
+        ReadOptions {
+            record_length_limit: 128 << 20,
+        }
+    }
+}
+
+impl ReadOptions {
+    fn limit(&self) -> usize {
+        usize::try_from(self.record_length_limit).unwrap_or(usize::MAX)
+    }
+}
+
+/// Where a recording's bytes come from.
+#[derive(Debug)]
+enum Source {
+    File(PathBuf),
+    Bytes(Vec<u8>),
+}
+
+/// Something to read a recording from: a file or bytes in memory.
+trait ReadSeek: Read + Seek {}
+impl<T: Read + Seek> ReadSeek for T {}
+
+impl Source {
+    fn open(&self) -> Result<Box<dyn ReadSeek + '_>, ReadError> {
+        Ok(match self {
+            Source::File(path) => Box::new(std::io::BufReader::new(File::open(path).map_err(
+                |source| ReadError::Open {
+                    path: path.display().to_string(),
+                    source,
+                },
+            )?)),
+            Source::Bytes(bytes) => Box::new(Cursor::new(bytes.as_slice())),
+        })
+    }
+}
+
+/// A finished recording: its summary in memory, its records read on demand.
 #[derive(Debug)]
 pub struct RecordingReader {
-    bytes: Vec<u8>,
+    source: Source,
+    file_len: u64,
     summary: mcap::Summary,
+    options: ReadOptions,
 }
 
 impl RecordingReader {
-    /// Reads a recording file.
+    /// Opens a recording file and reads its summary, with the default [`ReadOptions`].
     pub fn open(path: impl AsRef<Path>) -> Result<Self, ReadError> {
-        let path = path.as_ref();
-        let bytes = std::fs::read(path).map_err(|source| ReadError::Open {
-            path: path.display().to_string(),
-            source,
-        })?;
-        Self::from_bytes(bytes)
+        Self::open_with(path, ReadOptions::default())
     }
 
-    /// Reads a recording from its bytes.
+    /// Opens a recording file and reads its summary within `options`.
+    pub fn open_with(path: impl AsRef<Path>, options: ReadOptions) -> Result<Self, ReadError> {
+        let path = path.as_ref();
+        let file_len = std::fs::metadata(path)
+            .map_err(|source| ReadError::Open {
+                path: path.display().to_string(),
+                source,
+            })?
+            .len();
+        Self::new(Source::File(path.to_owned()), file_len, options)
+    }
+
+    /// Reads a recording from its bytes, with the default [`ReadOptions`].
     pub fn from_bytes(bytes: Vec<u8>) -> Result<Self, ReadError> {
-        let summary = mcap::Summary::read(&bytes)?.ok_or(ReadError::NoSummary)?;
-        Ok(Self { bytes, summary })
+        Self::from_bytes_with(bytes, ReadOptions::default())
+    }
+
+    /// Reads a recording from its bytes within `options`.
+    pub fn from_bytes_with(bytes: Vec<u8>, options: ReadOptions) -> Result<Self, ReadError> {
+        let file_len = bytes.len() as u64;
+        Self::new(Source::Bytes(bytes), file_len, options)
+    }
+
+    fn new(source: Source, file_len: u64, options: ReadOptions) -> Result<Self, ReadError> {
+        let mut input = source.open()?;
+        let mut reader = SummaryReader::new_with_options(
+            SummaryReaderOptions::default()
+                .with_file_size(file_len)
+                .with_record_length_limit(options.limit()),
+        );
+        while let Some(event) = reader.next_event() {
+            match event? {
+                SummaryReadEvent::ReadRequest(n) => {
+                    let read = input.read(reader.insert(n))?;
+                    reader.notify_read(read);
+                }
+                SummaryReadEvent::SeekRequest(to) => {
+                    let pos = input.seek(to)?;
+                    reader.notify_seeked(pos);
+                }
+            }
+        }
+        drop(input);
+        let summary = reader.finish().ok_or(ReadError::NoSummary)?;
+        let this = Self {
+            source,
+            file_len,
+            summary,
+            options,
+        };
+        this.check_indexes()?;
+        Ok(this)
+    }
+
+    /// Checks that every index of the summary lies inside the file.
+    fn check_indexes(&self) -> Result<(), ReadError> {
+        let inside = |what, offset: u64, length: u64| match offset.checked_add(length) {
+            Some(end) if end <= self.file_len => Ok(()),
+            _ => Err(ReadError::BadIndex {
+                what,
+                offset,
+                length,
+                file_len: self.file_len,
+            }),
+        };
+        for c in &self.summary.chunk_indexes {
+            inside("a chunk", c.chunk_start_offset, c.chunk_length)?;
+            inside(
+                "a chunk's message indexes",
+                c.message_index_offsets.values().copied().min().unwrap_or(0),
+                c.message_index_length,
+            )?;
+        }
+        for a in &self.summary.attachment_indexes {
+            inside("an attachment", a.offset, a.length)?;
+        }
+        for m in &self.summary.metadata_indexes {
+            inside("a metadata record", m.offset, m.length)?;
+        }
+        Ok(())
     }
 
     /// The recording's summary.
@@ -188,29 +337,41 @@ impl RecordingReader {
         }
     }
 
+    /// Every message, in file order, one chunk decompressed at a time.
+    pub fn stream(&self) -> Result<MessageStream<'_>, ReadError> {
+        Ok(MessageStream {
+            input: self.source.open()?,
+            reader: LinearReader::new_with_options(
+                LinearReaderOptions::default().with_record_length_limit(self.options.limit()),
+            ),
+            schemas: HashMap::new(),
+            channels: HashMap::new(),
+            done: false,
+        })
+    }
+
     /// Every message, in log-time order (ties in file order).
     pub fn messages(&self) -> Result<Vec<RecordedMessage>, ReadError> {
-        let mut keys = BTreeMap::new();
-        let mut out = Vec::new();
-        for message in mcap::MessageStream::new(&self.bytes)? {
-            let message = message?;
-            let channel = &message.channel;
-            let key = keys
-                .entry(channel.id)
-                .or_insert_with(|| MessageKey::parse(&channel.topic).ok())
-                .clone();
-            out.push(RecordedMessage {
-                topic: channel.topic.clone(),
-                key,
-                channel: channel_kind(channel),
-                sequence: message.sequence,
-                log_time_ns: message.log_time,
-                publish_time_ns: message.publish_time,
-                payload: message.data.into_owned(),
-            });
-        }
+        let mut out = self.stream()?.collect::<Result<Vec<_>, _>>()?;
         out.sort_by_key(|m| m.log_time_ns);
         Ok(out)
+    }
+
+    /// The bytes of the record at `offset` (opcode, length and body), checked against the
+    /// file and the record limit.
+    fn record_at(&self, what: &'static str, offset: u64, length: u64) -> Result<Vec<u8>, ReadError> {
+        if length > self.options.record_length_limit {
+            return Err(ReadError::TooLong {
+                what,
+                length,
+                limit: self.options.record_length_limit,
+            });
+        }
+        let mut input = self.source.open()?;
+        input.seek(SeekFrom::Start(offset))?;
+        let mut bytes = Vec::new();
+        input.take(length).read_to_end(&mut bytes)?;
+        Ok(bytes)
     }
 
     /// The recording's metadata.
@@ -219,8 +380,15 @@ impl RecordingReader {
             .summary
             .metadata_indexes
             .iter()
-            .map(|index| mcap::read::metadata(&self.bytes, index))
-            .collect::<Result<Vec<_>, _>>()?;
+            .map(|index| {
+                let bytes = self.record_at("a metadata record", index.offset, index.length)?;
+                let at_start = mcap::records::MetadataIndex {
+                    offset: 0,
+                    ..index.clone()
+                };
+                Ok(mcap::read::metadata(&bytes, &at_start)?)
+            })
+            .collect::<Result<Vec<_>, ReadError>>()?;
         Ok(RecordingMetadata::from_records(&records)?)
     }
 
@@ -230,7 +398,12 @@ impl RecordingReader {
             .attachment_indexes
             .iter()
             .map(|index| {
-                let a = mcap::read::attachment(&self.bytes, index)?;
+                let bytes = self.record_at("an attachment", index.offset, index.length)?;
+                let at_start = mcap::records::AttachmentIndex {
+                    offset: 0,
+                    ..index.clone()
+                };
+                let a = mcap::read::attachment(&bytes, &at_start)?;
                 Ok(RecordedAttachment {
                     role: AttachmentRole::from_name(&a.name),
                     name: a.name,
@@ -241,10 +414,99 @@ impl RecordingReader {
             })
             .collect()
     }
+}
 
-    /// The file's bytes.
-    pub fn bytes(&self) -> &[u8] {
-        &self.bytes
+/// What a [`MessageStream`] knows of a channel.
+#[derive(Debug)]
+struct StreamChannel {
+    topic: String,
+    key: Option<MessageKey>,
+    channel: ChannelKind,
+}
+
+/// The messages of a recording in file order, one chunk decompressed at a time
+/// ([`RecordingReader::stream`]).
+pub struct MessageStream<'a> {
+    input: Box<dyn ReadSeek + 'a>,
+    reader: LinearReader,
+    /// Schema names by id.
+    schemas: HashMap<u16, String>,
+    channels: HashMap<u16, StreamChannel>,
+    done: bool,
+}
+
+impl std::fmt::Debug for MessageStream<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("MessageStream")
+            .field("channels", &self.channels)
+            .finish_non_exhaustive()
+    }
+}
+
+impl MessageStream<'_> {
+    fn next_message(&mut self) -> Result<Option<RecordedMessage>, ReadError> {
+        while let Some(event) = self.reader.next_event() {
+            let (opcode, data) = match event? {
+                LinearReadEvent::ReadRequest(n) => {
+                    let read = self.input.read(self.reader.insert(n))?;
+                    self.reader.notify_read(read);
+                    continue;
+                }
+                LinearReadEvent::Record { opcode, data } => (opcode, data),
+            };
+            match mcap::parse_record(opcode, data)? {
+                Record::Schema { header, .. } => {
+                    self.schemas.insert(header.id, header.name);
+                }
+                Record::Channel(c) => {
+                    let schema = self.schemas.get(&c.schema_id).map(String::as_str);
+                    let undecoded = c
+                        .metadata
+                        .get(UNDECODED_METADATA_KEY)
+                        .is_some_and(|v| v == "true");
+                    self.channels.insert(
+                        c.id,
+                        StreamChannel {
+                            key: MessageKey::parse(&c.topic).ok(),
+                            channel: ChannelKind::classify(schema, undecoded),
+                            topic: c.topic,
+                        },
+                    );
+                }
+                Record::Message { header, data } => {
+                    let channel = self.channels.get(&header.channel_id).ok_or(
+                        mcap::McapError::UnknownChannel(header.sequence, header.channel_id),
+                    )?;
+                    return Ok(Some(RecordedMessage {
+                        topic: channel.topic.clone(),
+                        key: channel.key.clone(),
+                        channel: channel.channel.clone(),
+                        sequence: header.sequence,
+                        log_time_ns: header.log_time,
+                        publish_time_ns: header.publish_time,
+                        payload: data.into_owned(),
+                    }));
+                }
+                Record::DataEnd(_) => return Ok(None),
+                _ => {}
+            }
+        }
+        Ok(None)
+    }
+}
+
+impl Iterator for MessageStream<'_> {
+    type Item = Result<RecordedMessage, ReadError>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        if self.done {
+            return None;
+        }
+        let item = self.next_message().transpose();
+        if !matches!(item, Some(Ok(_))) {
+            self.done = true;
+        }
+        item
     }
 }
 

@@ -6,17 +6,24 @@
 //! that decompress whole), stops at the first incomplete or unparseable record, and writes
 //! a valid recording with a fresh summary and indexes. Channel and schema ids, sequence
 //! numbers, times and payloads are kept exactly.
+//!
+//! The input is streamed one record at a time within [`ReadOptions`]: a record (a chunk
+//! included) longer than [`ReadOptions::record_length_limit`] ends the readable part, and a
+//! chunk whose declared uncompressed size passes the limit is dropped before it is
+//! decompressed, so memory does not grow with the file.
 
 use std::fs::File;
-use std::io::{BufWriter, Seek, Write};
+use std::io::{BufReader, BufWriter, Read, Seek, Write};
 use std::path::Path;
 
 use mcap::records::Record;
+use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
 
+use crate::reader::ReadOptions;
 use crate::writer::{WriterOptions, mcap_options};
 
 /// Length of an MCAP record's framing: opcode (1 byte) and body length (8 bytes).
-const RECORD_PREFIX: usize = 9;
+const RECORD_PREFIX: u64 = 9;
 
 /// What [`recover`] kept and dropped.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -60,18 +67,22 @@ pub enum RecoverError {
     Io(#[from] std::io::Error),
 }
 
-/// Recovers the file at `input` into a new file at `output`.
+/// Recovers the file at `input` into a new file at `output`, streaming it.
 pub fn recover_file(input: &Path, output: &Path) -> Result<RecoverReport, RecoverError> {
-    let bytes = std::fs::read(input).map_err(|source| RecoverError::Read {
+    let read_err = |source| RecoverError::Read {
         path: input.display().to_string(),
         source,
-    })?;
+    };
+    let source = BufReader::new(File::open(input).map_err(read_err)?);
     let file = File::create(output).map_err(|source| RecoverError::Create {
         path: output.display().to_string(),
         source,
     })?;
     let mut sink = BufWriter::new(file);
-    let report = recover(&bytes, &mut sink)?;
+    let report = recover_stream(source, &mut sink, &ReadOptions::default()).map_err(|e| match e {
+        RecoverError::Io(source) => read_err(source),
+        e => e,
+    })?;
     sink.into_inner()
         .map_err(|e| RecoverError::Io(e.into_error()))?
         .sync_all()?;
@@ -80,19 +91,42 @@ pub fn recover_file(input: &Path, output: &Path) -> Result<RecoverReport, Recove
 
 /// Rewrites the (possibly truncated) recording `input` as a valid recording on `output`.
 pub fn recover<W: Write + Seek>(input: &[u8], output: W) -> Result<RecoverReport, RecoverError> {
-    if !input.starts_with(mcap::MAGIC) {
+    recover_stream(input, output, &ReadOptions::default())
+}
+
+/// [`recover`] of a stream, read one record at a time within `options`.
+pub fn recover_stream<R: Read, W: Write + Seek>(
+    mut input: R,
+    output: W,
+    options: &ReadOptions,
+) -> Result<RecoverReport, RecoverError> {
+    let mut magic = [0u8; 8];
+    let mut got = 0;
+    while got < magic.len() {
+        match input.read(&mut magic[got..])? {
+            0 => return Err(RecoverError::NotMcap),
+            n => got += n,
+        }
+    }
+    if magic != *mcap::MAGIC {
         return Err(RecoverError::NotMcap);
     }
+    let limit = usize::try_from(options.record_length_limit).unwrap_or(usize::MAX);
     let mut records = Records {
-        input,
-        pos: mcap::MAGIC.len(),
+        input: &mut input,
+        reader: LinearReader::new_with_options(
+            LinearReaderOptions::default()
+                .with_skip_start_magic(true)
+                .with_skip_end_magic(true)
+                .with_emit_chunks(true)
+                .with_record_length_limit(limit),
+        ),
+        read: magic.len() as u64,
+        pos: magic.len() as u64,
     };
-    let mut report = RecoverReport {
-        bytes_in: input.len() as u64,
-        ..RecoverReport::default()
-    };
+    let mut report = RecoverReport::default();
 
-    let mut first = records.next();
+    let mut first = records.next_record();
     let profile = match &first {
         Some(Ok((_, Record::Header(h)))) => {
             let profile = h.profile.clone();
@@ -105,24 +139,35 @@ pub fn recover<W: Write + Seek>(input: &[u8], output: W) -> Result<RecoverReport
         .profile(profile)
         .create(output)?;
     let mut tail_unreadable = false;
-    for item in first.into_iter().chain(records.by_ref()) {
+    // The first record was taken out before the writer existed; the loop takes the rest.
+    let mut pending = first;
+    loop {
+        let item = match pending.take() {
+            Some(item) => item,
+            None => match records.next_record() {
+                Some(item) => item,
+                None => break,
+            },
+        };
         let Ok((len, record)) = item else {
             tail_unreadable = true;
             break;
         };
         match record {
-            Record::Chunk { header, data } => match chunk_records(header, &data) {
-                Some(inner) => {
-                    report.chunks_kept += 1;
-                    for r in inner {
-                        copy(&mut writer, r, &mut report)?;
+            Record::Chunk { header, data } => {
+                match chunk_records(header, &data, options.record_length_limit) {
+                    Some(inner) => {
+                        report.chunks_kept += 1;
+                        for r in inner {
+                            copy(&mut writer, r, &mut report)?;
+                        }
+                    }
+                    None => {
+                        report.chunks_dropped += 1;
+                        report.bytes_dropped += len;
                     }
                 }
-                None => {
-                    report.chunks_dropped += 1;
-                    report.bytes_dropped += len;
-                }
-            },
+            }
             Record::DataEnd(_) | Record::Footer(_) => {
                 report.input_complete = true;
                 break;
@@ -139,8 +184,12 @@ pub fn recover<W: Write + Seek>(input: &[u8], output: W) -> Result<RecoverReport
             r => copy(&mut writer, r, &mut report)?,
         }
     }
+    let pos = records.pos;
+    // The rest of the input is only counted.
+    let rest = records.read + std::io::copy(&mut input, &mut std::io::sink())?;
+    report.bytes_in = rest;
     if tail_unreadable || !report.input_complete {
-        report.bytes_dropped += (input.len() - records.pos) as u64;
+        report.bytes_dropped += rest - pos;
     }
     writer.finish()?;
     writer.into_inner().flush()?;
@@ -191,41 +240,60 @@ fn copy<W: Write + Seek>(
     Ok(())
 }
 
-/// Every record of a chunk, or `None` when the chunk does not decompress and parse whole.
+/// Every record of a chunk, or `None` when the chunk does not decompress and parse whole or
+/// declares an uncompressed size past `limit` (checked before decompressing).
 fn chunk_records<'a>(
     header: mcap::records::ChunkHeader,
     data: &'a [u8],
+    limit: u64,
 ) -> Option<Vec<Record<'a>>> {
+    if header.uncompressed_size > limit {
+        return None;
+    }
     mcap::read::ChunkReader::new(header, data)
         .ok()?
+        .map(|r| r.map(Record::into_owned))
         .collect::<Result<Vec<_>, _>>()
         .ok()
 }
 
-/// The complete records of a byte string after the magic, with each record's full length.
-/// Ends at the end of the input or at a partial record; yields an error for a complete
-/// record that does not parse.
-struct Records<'a> {
-    input: &'a [u8],
+/// The records of a stream after the magic, each owned and with its full length. Ends at
+/// the end of the input; yields an error for a partial record, one longer than the limit,
+/// or a complete record that does not parse.
+struct Records<'r, R> {
+    input: &'r mut R,
+    reader: LinearReader,
+    /// Bytes read from the input.
+    read: u64,
     /// Offset of the next record.
-    pos: usize,
+    pos: u64,
 }
 
-impl<'a> Iterator for Records<'a> {
-    type Item = Result<(u64, Record<'a>), mcap::McapError>;
-
-    fn next(&mut self) -> Option<Self::Item> {
-        let rest = self.input.get(self.pos..)?;
-        let (&opcode, after_op) = rest.split_first()?;
-        let length = u64::from_le_bytes(after_op.get(..8)?.try_into().ok()?);
-        let end = usize::try_from(length).ok()?.checked_add(RECORD_PREFIX)?;
-        let body = rest.get(RECORD_PREFIX..end)?;
-        match mcap::parse_record(opcode, body) {
-            Ok(record) => {
-                self.pos += end;
-                Some(Ok((end as u64, record)))
+impl<R: Read> Records<'_, R> {
+    fn next_record(&mut self) -> Option<Result<(u64, Record<'static>), mcap::McapError>> {
+        while let Some(event) = self.reader.next_event() {
+            match event {
+                Ok(LinearReadEvent::ReadRequest(n)) => {
+                    let read = match self.input.read(self.reader.insert(n)) {
+                        Ok(read) => read,
+                        Err(e) => return Some(Err(e.into())),
+                    };
+                    self.read += read as u64;
+                    self.reader.notify_read(read);
+                }
+                Ok(LinearReadEvent::Record { opcode, data }) => {
+                    let len = RECORD_PREFIX + data.len() as u64;
+                    return Some(match mcap::parse_record(opcode, data) {
+                        Ok(record) => {
+                            self.pos += len;
+                            Ok((len, record.into_owned()))
+                        }
+                        Err(e) => Err(e),
+                    });
+                }
+                Err(e) => return Some(Err(e)),
             }
-            Err(e) => Some(Err(e)),
         }
+        None
     }
 }

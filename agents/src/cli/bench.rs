@@ -7,6 +7,7 @@
 //!   bytes (the baseline); the recorder's write path (decode, validate, zstd, file) as fast
 //!   as it goes, as a ratio to the baseline; and the recorder agent over real loopback Zenoh
 //!   at 30 Hz for S seconds, with the messages published and recorded (zero loss expected).
+//! - `same bench fuzz --target T --iterations N --seed S`: see [`super::bench_fuzz`].
 
 use std::fs::File;
 use std::io::{BufWriter, Write as _};
@@ -37,6 +38,11 @@ pub enum BenchCommand {
     Record(RecordArgs),
     /// Complaint-to-probe latency over loopback with the agents as processes, and their memory.
     E2e(super::bench_e2e::E2eArgs),
+    /// The decoders on mutated valid inputs, in child processes under RLIMIT_AS.
+    Fuzz(super::bench_fuzz::FuzzArgs),
+    /// One fuzz worker (started by `same bench fuzz`).
+    #[command(hide = true)]
+    FuzzWorker(super::bench_fuzz::WorkerArgs),
 }
 
 /// Options of `same bench record`.
@@ -60,6 +66,8 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     match &args.what {
         BenchCommand::Record(a) => record(a),
         BenchCommand::E2e(a) => super::bench_e2e::run(a),
+        BenchCommand::Fuzz(a) => super::bench_fuzz::run(a),
+        BenchCommand::FuzzWorker(a) => super::bench_fuzz::run_worker(a),
     }
 }
 

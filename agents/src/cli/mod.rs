@@ -5,6 +5,7 @@ mod anatomy;
 mod audit;
 mod bench;
 mod bench_e2e;
+mod bench_fuzz;
 mod build;
 mod demo;
 mod deploy;

@@ -13,7 +13,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Context as _;
-use same_edge::camera::{DepthImage, MODEL_DIR_NAME, Observer, frame, image};
+use same_edge::camera::{DepthImage, MODEL_DIR_NAME, Observer, frame, image, png};
 use same_schemas::{
     BedId, DepthStatus, Envelope, Intrinsics, Route, SessionId, SiteId, SkinSurface, Validate,
 };
@@ -60,7 +60,12 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             .with_context(|| format!("reading {}", args.intrinsics.display()))?,
     )
     .with_context(|| format!("{}: not an Intrinsics JSON", args.intrinsics.display()))?;
-    let rgb = image::read_png(&args.rgb)?;
+    k.validate()
+        .with_context(|| format!("{}: invalid intrinsics", args.intrinsics.display()))?;
+    // Each PNG's header is checked against the intrinsics before its pixels are decoded.
+    let limits = png::Limits::for_intrinsics(&k);
+    let rgb = image::read_png(&args.rgb, &limits)
+        .with_context(|| format!("reading {}", args.rgb.display()))?;
     let bytes =
         std::fs::read(&args.depth).with_context(|| format!("reading {}", args.depth.display()))?;
     let depth = if args
@@ -74,7 +79,8 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             .collect();
         DepthImage::from_millimetres(k.width as usize, k.height as usize, &mm)?
     } else {
-        frame::depth_png(&bytes)?
+        frame::depth_png(&bytes, &limits)
+            .with_context(|| format!("reading {}", args.depth.display()))?
     };
     let route = Route {
         site: SiteId::na(),

@@ -17,6 +17,17 @@ pub enum AriError {
     },
     #[error("{path}: NIfTI: {message}")]
     Nifti { path: PathBuf, message: String },
+    /// A NIfTI header claiming more voxels than the reader takes (checked before any voxel
+    /// is decompressed).
+    #[error("{path}: NIfTI volume of {dims:?} voxels, more than the {max_voxels} allowed")]
+    NiftiTooLarge {
+        path: PathBuf,
+        dims: [usize; 3],
+        max_voxels: u64,
+    },
+    /// A NIfTI voxel-to-world affine with a NaN or infinite entry.
+    #[error("{path}: NIfTI voxel-to-world affine is not finite")]
+    NiftiAffine { path: PathBuf },
     #[error("{path}: label table: {message}")]
     LabelTable { path: PathBuf, message: String },
     #[error("{path}: cohort: {message}")]

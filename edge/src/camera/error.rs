@@ -1,5 +1,6 @@
 //! Errors of the camera front end.
 
+use super::png::PngError;
 use super::tflite::TfliteError;
 
 /// Everything that can go wrong between a camera frame and a body observation.
@@ -24,6 +25,13 @@ pub enum CameraError {
     /// The depth image is unusable (empty, all missing).
     #[error("depth image: {0}")]
     Depth(String),
+    /// A PNG image (`colour` or `depth`) was refused: too large for its limits, or invalid.
+    #[error("{image} image: {source}")]
+    Png {
+        image: &'static str,
+        #[source]
+        source: PngError,
+    },
     /// The colour image, the depth image and the intrinsics disagree in size.
     #[error("size mismatch: {0}")]
     SizeMismatch(String),

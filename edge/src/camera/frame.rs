@@ -1,11 +1,13 @@
 //! The images of a received [`CameraFrame`]: colour (raw `rgb8`, `bgr8`, `mono8` or PNG) and
 //! depth (raw `depth16_mm`, `depth32f_m` or 16-bit millimetre PNG), checked against each
-//! other and the intrinsics.
+//! other and the intrinsics. A PNG's header is checked against the intrinsics (and the pixel
+//! cap) before its pixels are decoded ([`png::Limits::for_intrinsics`]).
 
 use same_schemas::{CameraFrame, ImageData, ImageFormat, Intrinsics, PixelEncoding, Validate};
 
 use super::CameraError;
 use super::image::{RgbImage, decode_png};
+use super::png::{self, Limits, PngImage};
 use super::rgbd::DepthImage;
 
 fn unsupported(what: &str, storage: &ImageData) -> CameraError {
@@ -37,8 +39,8 @@ fn raw_size(
     Ok((w, h))
 }
 
-/// The colour image of `data`.
-pub fn colour(data: &ImageData) -> Result<RgbImage, CameraError> {
+/// The colour image of `data`; a PNG is decoded within `limits`.
+pub fn colour(data: &ImageData, limits: &Limits) -> Result<RgbImage, CameraError> {
     match data {
         ImageData::Raw {
             encoding,
@@ -66,13 +68,13 @@ pub fn colour(data: &ImageData) -> Result<RgbImage, CameraError> {
         ImageData::Compressed {
             format: ImageFormat::Png,
             data,
-        } => decode_png(&data.0),
+        } => decode_png(&data.0, limits),
         other => Err(unsupported("colour image", other)),
     }
 }
 
-/// The depth image of `data`.
-pub fn depth(data: &ImageData) -> Result<DepthImage, CameraError> {
+/// The depth image of `data`; a PNG is decoded within `limits`.
+pub fn depth(data: &ImageData, limits: &Limits) -> Result<DepthImage, CameraError> {
     match data {
         ImageData::Raw {
             encoding,
@@ -106,20 +108,24 @@ pub fn depth(data: &ImageData) -> Result<DepthImage, CameraError> {
         ImageData::Compressed {
             format: ImageFormat::Png,
             data,
-        } => depth_png(&data.0),
+        } => depth_png(&data.0, limits),
         other => Err(unsupported("depth image", other)),
     }
 }
 
-/// A 16-bit grey PNG of millimetres as depth.
-pub fn depth_png(bytes: &[u8]) -> Result<DepthImage, CameraError> {
-    match crate::synth::png::decode(bytes).map_err(CameraError::Depth)? {
-        crate::synth::png::PngImage::Grey16 {
+/// A 16-bit grey PNG of millimetres as depth, decoded within `limits`.
+pub fn depth_png(bytes: &[u8], limits: &Limits) -> Result<DepthImage, CameraError> {
+    let png_err = |source| CameraError::Png {
+        image: "depth",
+        source,
+    };
+    match png::decode(bytes, limits).map_err(png_err)? {
+        PngImage::Grey16 {
             width,
             height,
             data,
         } => DepthImage::from_millimetres(width as usize, height as usize, &data),
-        crate::synth::png::PngImage::Rgb8 { .. } => Err(CameraError::Depth(
+        PngImage::Rgb8 { .. } => Err(CameraError::Depth(
             "an 8-bit PNG is not depth (16-bit grey millimetres expected)".into(),
         )),
     }
@@ -141,10 +147,16 @@ pub fn check_sizes(rgb: &RgbImage, depth: &DepthImage, k: &Intrinsics) -> Result
     Ok(())
 }
 
-/// The colour and depth images of `frame`, checked.
+/// The colour and depth images of `frame`, checked: the intrinsics first, then each image's
+/// size against them (a PNG's on its header, before decoding).
 pub fn images(frame: &CameraFrame) -> Result<(RgbImage, DepthImage), CameraError> {
-    let rgb = colour(&frame.rgb)?;
-    let depth = depth(&frame.depth)?;
+    frame
+        .intrinsics
+        .validate()
+        .map_err(|e| CameraError::Intrinsics(e.to_string()))?;
+    let limits = Limits::for_intrinsics(&frame.intrinsics);
+    let rgb = colour(&frame.rgb, &limits)?;
+    let depth = depth(&frame.depth, &limits)?;
     check_sizes(&rgb, &depth, &frame.intrinsics)?;
     Ok((rgb, depth))
 }

@@ -9,6 +9,7 @@
 //! [`PinholeCamera`]: crate::synth::PinholeCamera
 
 use super::CameraError;
+use super::png::{self, Limits, PngImage};
 
 /// An 8-bit sRGB image, row-major, 3 bytes a pixel.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -155,25 +156,29 @@ pub fn crop(
     out
 }
 
-/// Reads an 8-bit PNG (RGB, RGBA, grey) as an [`RgbImage`].
-pub fn read_png(path: &std::path::Path) -> Result<RgbImage, CameraError> {
-    let file_err = |reason: String| CameraError::File {
+/// Reads an 8-bit PNG (RGB, RGBA, grey) as an [`RgbImage`], within `limits`.
+pub fn read_png(path: &std::path::Path, limits: &Limits) -> Result<RgbImage, CameraError> {
+    let bytes = std::fs::read(path).map_err(|e| CameraError::File {
         path: path.display().to_string(),
-        reason,
-    };
-    let bytes = std::fs::read(path).map_err(|e| file_err(e.to_string()))?;
-    decode_png(&bytes).map_err(|e| file_err(e.to_string()))
+        reason: e.to_string(),
+    })?;
+    decode_png(&bytes, limits)
 }
 
-/// Decodes 8-bit PNG bytes (RGB, RGBA, grey) as an [`RgbImage`].
-pub fn decode_png(bytes: &[u8]) -> Result<RgbImage, CameraError> {
-    match crate::synth::png::decode(bytes).map_err(CameraError::Image)? {
-        crate::synth::png::PngImage::Rgb8 {
+/// Decodes 8-bit PNG bytes (RGB, RGBA, grey) as an [`RgbImage`], within `limits` (checked
+/// on the header, before the pixels are allocated).
+pub fn decode_png(bytes: &[u8], limits: &Limits) -> Result<RgbImage, CameraError> {
+    let png_err = |source| CameraError::Png {
+        image: "colour",
+        source,
+    };
+    match png::decode(bytes, limits).map_err(png_err)? {
+        PngImage::Rgb8 {
             width,
             height,
             data,
         } => RgbImage::new(width as usize, height as usize, data),
-        crate::synth::png::PngImage::Grey16 { .. } => Err(CameraError::Image(
+        PngImage::Grey16 { .. } => Err(CameraError::Image(
             "a 16-bit grey PNG is depth, not colour".into(),
         )),
     }

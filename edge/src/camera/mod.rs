@@ -23,7 +23,7 @@
 //!
 //! The stages: [`tflite`] reads the `.tflite` models and runs them on candle; [`blazepose`]
 //! is MediaPipe's pose pipeline (detector, ROI, landmarks, mask); [`rgbd`] lifts the
-//! landmarks with depth and builds the skin surface; [`frame`] decodes the frame's images.
+//! landmarks with depth and builds the skin surface; [`frame`] decodes the frame's images ([`png`] within its [`png::Limits`]).
 //! See `docs/camera.md` for what was verified against what.
 //!
 //! [`CameraFrame`]: same_schemas::CameraFrame
@@ -34,6 +34,7 @@ mod error;
 pub mod frame;
 pub mod image;
 mod observer;
+pub mod png;
 pub mod rgbd;
 pub mod tflite;
 

@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use super::{Format, Units};
+use super::{Format, LimitExceeded, Units};
 
 /// Everything that can go wrong while reading a mesh file. Every variant names the file.
 #[derive(Debug, thiserror::Error)]
@@ -23,6 +23,14 @@ pub enum MeshError {
         path: PathBuf,
         format: Format,
         reason: String,
+    },
+    /// The file holds (or declares) more than a cap of [`super::Limits`].
+    #[error("{path}: {format} file too large: {source}")]
+    TooLarge {
+        path: PathBuf,
+        format: Format,
+        #[source]
+        source: LimitExceeded,
     },
     /// The file holds no triangle (after dropping degenerate ones).
     #[error("{path}: the mesh has no triangles")]
@@ -54,6 +62,18 @@ impl MeshError {
     pub(crate) fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
         MeshError::Io {
             path: path.into(),
+            source,
+        }
+    }
+
+    pub(crate) fn too_large(
+        path: impl Into<PathBuf>,
+        format: Format,
+        source: LimitExceeded,
+    ) -> Self {
+        MeshError::TooLarge {
+            path: path.into(),
+            format,
             source,
         }
     }

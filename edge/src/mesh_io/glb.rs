@@ -6,14 +6,17 @@ use gltf::buffer::Source;
 use gltf::mesh::Mode;
 use nalgebra::{Matrix4, Point3};
 
-use super::{Format, MeshError, RawMesh};
+use super::{Format, Limits, MeshError, RawMesh};
 
 /// Deepest node hierarchy followed (a guard against malformed files).
 const MAX_DEPTH: usize = 256;
 
-/// Every triangle primitive of the default scene (or of all scenes), node transforms applied.
-pub(super) fn read(path: &Path, bytes: &[u8]) -> Result<RawMesh, MeshError> {
+/// Every triangle primitive of the default scene (or of all scenes), node transforms applied,
+/// within `limits`: node visits (a node shared by several parents is visited once per path)
+/// and the vertices and triangles each primitive declares, checked before it is read.
+pub(super) fn read(path: &Path, bytes: &[u8], limits: &Limits) -> Result<RawMesh, MeshError> {
     let err = |reason: String| MeshError::parse(path, Format::Glb, reason);
+    let too_large = |e| MeshError::too_large(path, Format::Glb, e);
     let gltf = gltf::Gltf::from_slice(bytes).map_err(|e| err(e.to_string()))?;
     let blob = gltf.blob.as_deref();
     let mut raw = RawMesh::default();
@@ -26,7 +29,10 @@ pub(super) fn read(path: &Path, bytes: &[u8]) -> Result<RawMesh, MeshError> {
         .rev()
         .map(|n| (n, Matrix4::identity(), 0))
         .collect();
+    let mut visits = 0u64;
     while let Some((node, parent, depth)) = stack.pop() {
+        visits += 1;
+        Limits::check("node visits", visits, limits.max_node_visits).map_err(too_large)?;
         if depth > MAX_DEPTH {
             return Err(err(format!("node hierarchy deeper than {MAX_DEPTH}")));
         }
@@ -34,6 +40,12 @@ pub(super) fn read(path: &Path, bytes: &[u8]) -> Result<RawMesh, MeshError> {
         let world = parent * Matrix4::from_fn(|r, c| f64::from(local[c][r]));
         if let Some(mesh) = node.mesh() {
             for primitive in mesh.primitives() {
+                let vertices = primitive
+                    .get(&gltf::Semantic::Positions)
+                    .map_or(0, |a| a.count() as u64);
+                let corners = primitive.indices().map_or(vertices, |a| a.count() as u64);
+                raw.check_growth(vertices, corners, limits)
+                    .map_err(too_large)?;
                 read_primitive(&primitive, blob, &world, &mut raw).map_err(|reason| {
                     err(format!(
                         "mesh {} primitive {}: {reason}",

@@ -14,6 +14,10 @@
 //! | OBJ | every object and group, polygons fan-triangulated; points, lines and materials ignored |
 //! | PLY | ascii, binary little- and big-endian; `vertex` `x y z` and `face` `vertex_indices` (or `vertex_index`) lists, polygons fan-triangulated; other elements and properties skipped |
 //! | STL | ascii and binary |
+//!
+//! Every reader stays within [`Limits`]: a cap on vertices and triangles (checked before a
+//! list grows past it, and a declared count before anything is read), on PLY elements, and on
+//! the GLB node visits (nodes may share children, so a small file can describe 2^48 paths).
 
 mod error;
 mod glb;
@@ -124,6 +128,57 @@ impl fmt::Display for Format {
     }
 }
 
+/// What one mesh file may hold. The caps are 4x the wire's ([`same_schemas::limits`]):
+/// a file's mesh is welded and may be decimated before it is sent.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Limits {
+    /// Most vertices read (before welding).
+    pub max_vertices: u64,
+    /// Most triangles read (after fan triangulation).
+    pub max_triangles: u64,
+    /// Most node visits of a GLB scene walk (each path from a root to a node is one visit).
+    pub max_node_visits: u64,
+    /// Most elements declared in a PLY header.
+    pub max_elements: usize,
+}
+
+impl Limits {
+    /// The caps [`read`] applies.
+    pub const DEFAULT: Limits = Limits {
+        max_vertices: 4 * same_schemas::limits::MAX_MESH_VERTICES as u64,
+        max_triangles: 4 * same_schemas::limits::MAX_MESH_TRIANGLES as u64,
+        max_node_visits: 65_536,
+        max_elements: 64,
+    };
+
+    /// A `what` count (`vertices`, `triangles`, `node visits`, `elements`) against its cap.
+    pub(crate) fn check(what: &'static str, count: u64, max: u64) -> Result<(), LimitExceeded> {
+        if count > max {
+            Err(LimitExceeded { what, count, max })
+        } else {
+            Ok(())
+        }
+    }
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Limits::DEFAULT
+    }
+}
+
+/// A count past its cap in [`Limits`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("{count} {what}, more than the {max} allowed")]
+pub struct LimitExceeded {
+    /// What was counted: `vertices`, `triangles`, `node visits` or `elements`.
+    pub what: &'static str,
+    /// The count reached or declared.
+    pub count: u64,
+    /// The cap.
+    pub max: u64,
+}
+
 /// Triangles as a format reader returns them: positions in the file's units (and frame),
 /// triangles indexing them, not yet checked.
 #[derive(Debug, Default)]
@@ -133,13 +188,40 @@ pub(crate) struct RawMesh {
 }
 
 impl RawMesh {
-    /// Appends a polygon as a fan of triangles around its first corner.
-    pub(crate) fn push_polygon(&mut self, corners: &[u64]) {
+    /// Appends a polygon as a fan of triangles around its first corner, within `limits`.
+    pub(crate) fn push_polygon(
+        &mut self,
+        corners: &[u64],
+        limits: &Limits,
+    ) -> Result<(), LimitExceeded> {
+        let added = corners.len().saturating_sub(2) as u64;
+        self.check_growth(0, added, limits)?;
         if let Some((&first, rest)) = corners.split_first() {
             for pair in rest.windows(2) {
                 self.triangles.push([first, pair[0], pair[1]]);
             }
         }
+        Ok(())
+    }
+
+    /// Checks that `vertices` more vertices and `triangles` more triangles stay within
+    /// `limits` (before they are pushed).
+    pub(crate) fn check_growth(
+        &self,
+        vertices: u64,
+        triangles: u64,
+        limits: &Limits,
+    ) -> Result<(), LimitExceeded> {
+        Limits::check(
+            "vertices",
+            (self.positions.len() as u64).saturating_add(vertices),
+            limits.max_vertices,
+        )?;
+        Limits::check(
+            "triangles",
+            (self.triangles.len() as u64).saturating_add(triangles),
+            limits.max_triangles,
+        )
     }
 }
 
@@ -148,11 +230,23 @@ impl RawMesh {
 pub fn read(path: &Path, units: Units) -> Result<TriMesh, MeshError> {
     let format = Format::from_path(path)?;
     let bytes = std::fs::read(path).map_err(|e| MeshError::io(path, e))?;
+    decode(path, format, &bytes, units, &Limits::DEFAULT)
+}
+
+/// Decodes the bytes of a `format` mesh file, whose coordinates are in `units`, within
+/// `limits`, as a [`TriMesh`] in metres; `path` only names the file in errors.
+pub fn decode(
+    path: &Path,
+    format: Format,
+    bytes: &[u8],
+    units: Units,
+    limits: &Limits,
+) -> Result<TriMesh, MeshError> {
     let raw = match format {
-        Format::Glb => glb::read(path, &bytes)?,
-        Format::Obj => obj::read(path, &bytes)?,
-        Format::Ply => ply::read(path, &bytes)?,
-        Format::Stl => stl::read(path, &bytes)?,
+        Format::Glb => glb::read(path, bytes, limits)?,
+        Format::Obj => obj::read(path, bytes, limits)?,
+        Format::Ply => ply::read(path, bytes, limits)?,
+        Format::Stl => stl::read(path, bytes, limits)?,
     };
     TriMesh::from_raw(path, raw, units)
 }

@@ -2,10 +2,12 @@
 
 use std::path::Path;
 
-use super::{Format, MeshError, RawMesh};
+use super::{Format, Limits, MeshError, RawMesh};
 
-/// Every object and group, polygons triangulated; materials are not loaded.
-pub(super) fn read(path: &Path, bytes: &[u8]) -> Result<RawMesh, MeshError> {
+/// Every object and group, polygons triangulated; materials are not loaded. `tobj` holds no
+/// more than the text describes; each model's counts are checked against `limits` before
+/// they are copied.
+pub(super) fn read(path: &Path, bytes: &[u8], limits: &Limits) -> Result<RawMesh, MeshError> {
     let options = tobj::LoadOptions {
         triangulate: true,
         ignore_points: true,
@@ -18,6 +20,12 @@ pub(super) fn read(path: &Path, bytes: &[u8]) -> Result<RawMesh, MeshError> {
     .map_err(|e| MeshError::parse(path, Format::Obj, e.to_string()))?;
     let mut raw = RawMesh::default();
     for model in &models {
+        raw.check_growth(
+            (model.mesh.positions.len() / 3) as u64,
+            (model.mesh.indices.len() / 3) as u64,
+            limits,
+        )
+        .map_err(|e| MeshError::too_large(path, Format::Obj, e))?;
         let base = raw.positions.len() as u64;
         raw.positions.extend(
             model

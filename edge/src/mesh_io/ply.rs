@@ -5,7 +5,7 @@ use std::path::Path;
 
 use byteorder::{BigEndian, ByteOrder, LittleEndian};
 
-use super::{Format, MeshError, RawMesh};
+use super::{Format, Limits, MeshError, RawMesh};
 
 /// A PLY scalar type.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -132,13 +132,88 @@ impl Values<'_> {
     }
 }
 
-/// The `vertex` element's `x y z` and the `face` element's index lists.
-pub(super) fn read(path: &Path, bytes: &[u8]) -> Result<RawMesh, MeshError> {
-    read_bytes(bytes).map_err(|reason| MeshError::parse(path, Format::Ply, reason))
+/// Why a PLY file was not read: invalid, or past a cap of [`Limits`].
+enum PlyError {
+    Parse(String),
+    TooLarge(super::LimitExceeded),
 }
 
-fn read_bytes(bytes: &[u8]) -> Result<RawMesh, String> {
+impl From<String> for PlyError {
+    fn from(reason: String) -> Self {
+        PlyError::Parse(reason)
+    }
+}
+
+impl From<&str> for PlyError {
+    fn from(reason: &str) -> Self {
+        PlyError::Parse(reason.to_owned())
+    }
+}
+
+impl From<super::LimitExceeded> for PlyError {
+    fn from(e: super::LimitExceeded) -> Self {
+        PlyError::TooLarge(e)
+    }
+}
+
+/// The `vertex` element's `x y z` and the `face` element's index lists, within `limits`.
+pub(super) fn read(path: &Path, bytes: &[u8], limits: &Limits) -> Result<RawMesh, MeshError> {
+    read_bytes(bytes, limits).map_err(|e| match e {
+        PlyError::Parse(reason) => MeshError::parse(path, Format::Ply, reason),
+        PlyError::TooLarge(e) => MeshError::too_large(path, Format::Ply, e),
+    })
+}
+
+/// Checks the header's declared counts before any row is read: at most
+/// [`Limits::max_elements`] elements, each with a property, the `vertex` and `face` counts
+/// within the caps, and every row's smallest encoding (one byte a value in ascii, the fixed
+/// sizes in binary) fitting the body, so a count cannot outrun the bytes.
+fn check_counts(
+    encoding: Encoding,
+    elements: &[Element],
+    body: &[u8],
+    limits: &Limits,
+) -> Result<(), PlyError> {
+    Limits::check("elements", elements.len() as u64, limits.max_elements as u64)?;
+    let mut least_bytes = 0u64;
+    for element in elements {
+        if element.properties.is_empty() {
+            return Err(format!(
+                "element `{}` ({} rows) has no property",
+                element.name, element.count
+            )
+            .into());
+        }
+        let count = element.count as u64;
+        match element.name.as_str() {
+            "vertex" => Limits::check("vertices", count, limits.max_vertices)?,
+            "face" => Limits::check("triangles", count, limits.max_triangles)?,
+            _ => {}
+        }
+        let row: u64 = element
+            .properties
+            .iter()
+            .map(|p| match (encoding, p) {
+                (Encoding::Ascii, _) => 1,
+                (_, Property::Scalar { ty, .. }) => ty.size() as u64,
+                (_, Property::List { count, .. }) => count.size() as u64,
+            })
+            .sum();
+        least_bytes = least_bytes.saturating_add(count.saturating_mul(row));
+    }
+    if least_bytes > body.len() as u64 {
+        return Err(format!(
+            "the header declares rows of at least {least_bytes} bytes; the body has {}",
+            body.len()
+        )
+        .into());
+    }
+    Ok(())
+}
+
+fn read_bytes(bytes: &[u8], limits: &Limits) -> Result<RawMesh, PlyError> {
     let (encoding, elements, body) = header(bytes)?;
+    check_counts(encoding, &elements, body, limits)?;
     let mut values = Values {
         encoding,
         bytes: body,
@@ -186,14 +261,17 @@ fn read_bytes(bytes: &[u8]) -> Result<RawMesh, String> {
                         }
                         if wanted {
                             if corners.len() < 3 {
-                                return Err(format!("face {row} has {} corners", corners.len()));
+                                return Err(
+                                    format!("face {row} has {} corners", corners.len()).into()
+                                );
                             }
-                            raw.push_polygon(&corners);
+                            raw.push_polygon(&corners, limits)?;
                         }
                     }
                 }
             }
             if matches!(role, Role::Vertex(_)) {
+                raw.check_growth(1, 0, limits)?;
                 raw.positions.push(xyz);
             }
         }

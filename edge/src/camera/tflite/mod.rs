@@ -10,6 +10,7 @@ pub mod flatbuffer;
 pub mod graph;
 mod interpreter;
 pub mod schema;
+pub mod write;
 
 use std::path::Path;
 
