@@ -238,7 +238,13 @@ fn mcap_summary_offsets_past_the_file_are_refused() {
             let e = RecordingReader::from_bytes(mcap_with_huge_record(true, shift)).unwrap_err();
             println!("{e}");
             assert!(
-                matches!(e, ReadError::BadIndex { what: "a chunk", .. }),
+                matches!(
+                    e,
+                    ReadError::BadIndex {
+                        what: "a chunk",
+                        ..
+                    }
+                ),
                 "{e:?}"
             );
         }
@@ -317,17 +323,21 @@ fn nifti_bomb_is_refused_before_decompression() {
         .unwrap_err();
         println!("{e}");
         assert!(
-            matches!(e, AriError::NiftiTooLarge { dims: [4096, 4096, 4096], .. }),
+            matches!(
+                e,
+                AriError::NiftiTooLarge {
+                    dims: [4096, 4096, 4096],
+                    ..
+                }
+            ),
             "{e:?}"
         );
         // Within the cap but cut short: the voxels are streamed, so only what arrives is held.
         let mut cut = nifti_header([1024, 1024, 512], 2, 8, NIFTI_SROW);
         cut.extend(std::iter::repeat_n(1u8, 1 << 20));
-        let e = same_edge::ari::import::nifti::read_labels_from(
-            Path::new("cut.nii"),
-            cut.as_slice(),
-        )
-        .unwrap_err();
+        let e =
+            same_edge::ari::import::nifti::read_labels_from(Path::new("cut.nii"), cut.as_slice())
+                .unwrap_err();
         println!("{e}");
         assert!(matches!(e, AriError::Nifti { .. }), "{e:?}");
     });
@@ -350,11 +360,9 @@ fn nifti_with_a_nan_affine_is_refused() {
         // The same volume with a finite affine reads.
         let mut volume = nifti_header([2, 2, 2], 2, 8, NIFTI_SROW);
         volume.extend([1u8; 8]);
-        let labels = same_edge::ari::import::nifti::read_labels_from(
-            Path::new("ok.nii"),
-            volume.as_slice(),
-        )
-        .expect("a finite affine reads");
+        let labels =
+            same_edge::ari::import::nifti::read_labels_from(Path::new("ok.nii"), volume.as_slice())
+                .expect("a finite affine reads");
         assert_eq!(labels.dims(), [2, 2, 2]);
     });
 }
@@ -395,8 +403,7 @@ async fn png_bomb_camera_frame_gets_an_error_report_and_the_edge_keeps_serving()
     use same_edge::body::BodyModel;
     use same_edge::synth::{SceneOptions, Sex, SubjectSpec, render, shape_subject};
     use same_schemas::{
-        AgentId, AnyMessage, Bytes, CameraFrame, ImageData, ImageFormat, KeyFilter, Route,
-        now_ns,
+        AgentId, AnyMessage, Bytes, CameraFrame, ImageData, ImageFormat, KeyFilter, Route, now_ns,
     };
     use support::{endpoint, free_port, open};
 
@@ -453,7 +460,8 @@ async fn png_bomb_camera_frame_gets_an_error_report_and_the_edge_keeps_serving()
 
     // The bomb: the rendered frame with its colour image replaced by the PNG bomb.
     let bombed = route("s-bomb");
-    let mut frame: CameraFrame = rendered.to_camera_frame(bus.envelope(bombed.clone(), []), now_ns());
+    let mut frame: CameraFrame =
+        rendered.to_camera_frame(bus.envelope(bombed.clone(), []), now_ns());
     frame.rgb = ImageData::Compressed {
         format: ImageFormat::Png,
         data: Bytes(png_bomb()),
@@ -507,3 +515,50 @@ async fn png_bomb_camera_frame_gets_an_error_report_and_the_edge_keeps_serving()
     let _ = stop_tx.send(());
     edge.await.expect("edge task").expect("edge stops cleanly");
 }
+
+/// The CI smoke of `same bench fuzz`: every target, a modest count each, in workers under
+/// RLIMIT_AS; no panic, abort or hang, and the counts add up.
+#[test]
+fn fuzz_smoke_every_target() {
+    let iterations: u64 = std::env::var("SAME_FUZZ_SMOKE_ITERATIONS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(SMOKE_ITERATIONS);
+    let crashes = tempfile::tempdir().expect("tempdir");
+    let out = Command::new(env!("CARGO_BIN_EXE_same"))
+        .args(["bench", "fuzz", "--target", "all", "--json", "--seed", "19"])
+        .args(["--iterations", &iterations.to_string()])
+        .arg("--crash-dir")
+        .arg(crashes.path())
+        .output()
+        .expect("run same bench fuzz");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    println!("{stdout}");
+    let reports: Vec<serde_json::Value> = stdout
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("one JSON report a line"))
+        .collect();
+    assert_eq!(
+        reports.len(),
+        same_agents::fuzz::Target::all().len(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for r in &reports {
+        let n = |k: &str| r[k].as_u64().unwrap_or(u64::MAX);
+        assert_eq!(n("iterations"), iterations, "{r}");
+        assert_eq!(
+            n("accepted") + n("refused") + n("panics") + n("aborts") + n("timeouts"),
+            iterations,
+            "{r}"
+        );
+        assert_eq!((n("panics"), n("aborts"), n("timeouts")), (0, 0, 0), "{r}");
+        assert!(n("accepted") > 0, "the unmutated seeds decode: {r}");
+        assert!(n("refused") > 0, "mutations are refused: {r}");
+        assert!(n("peak_rss_bytes") < 512 << 20, "{r}");
+    }
+    assert!(out.status.success());
+}
+
+/// Inputs per target in the CI smoke (`SAME_FUZZ_SMOKE_ITERATIONS` overrides it).
+const SMOKE_ITERATIONS: u64 = 2_000;

@@ -37,6 +37,7 @@
 //! ordered maps throughout, and no clock read inside the library (every time is passed in).
 
 pub mod attachment;
+pub mod bounds;
 pub mod chain;
 pub mod channel;
 pub mod compare;

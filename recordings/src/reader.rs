@@ -52,6 +52,9 @@ pub enum ReadError {
     },
     #[error("reading the recording: {0}")]
     Io(#[from] std::io::Error),
+    /// A record's length-prefixed field runs past the record.
+    #[error(transparent)]
+    Bounds(#[from] crate::bounds::FieldOutOfBounds),
     #[error(transparent)]
     Metadata(#[from] MetadataError),
 }
@@ -234,6 +237,7 @@ impl RecordingReader {
 
     fn new(source: Source, file_len: u64, options: ReadOptions) -> Result<Self, ReadError> {
         let mut input = source.open()?;
+        check_summary_section(&mut input, file_len, &options)?;
         let mut reader = SummaryReader::new_with_options(
             SummaryReaderOptions::default()
                 .with_file_size(file_len)
@@ -359,7 +363,12 @@ impl RecordingReader {
 
     /// The bytes of the record at `offset` (opcode, length and body), checked against the
     /// file and the record limit.
-    fn record_at(&self, what: &'static str, offset: u64, length: u64) -> Result<Vec<u8>, ReadError> {
+    fn record_at(
+        &self,
+        what: &'static str,
+        offset: u64,
+        length: u64,
+    ) -> Result<Vec<u8>, ReadError> {
         if length > self.options.record_length_limit {
             return Err(ReadError::TooLong {
                 what,
@@ -371,6 +380,9 @@ impl RecordingReader {
         input.seek(SeekFrom::Start(offset))?;
         let mut bytes = Vec::new();
         input.take(length).read_to_end(&mut bytes)?;
+        if let Some((&opcode, rest)) = bytes.split_first() {
+            crate::bounds::check_record(opcode, rest.get(8..).unwrap_or_default())?;
+        }
         Ok(bytes)
     }
 
@@ -416,6 +428,78 @@ impl RecordingReader {
     }
 }
 
+/// Bytes of the footer record (opcode, length, summary start, summary offset start, CRC)
+/// and the closing magic.
+const FOOTER_AND_MAGIC: u64 = 1 + 8 + 20 + 8;
+
+/// Walks the summary section (from the footer's `summary_start` to the footer) one record at
+/// a time before the `mcap` crate reads it: each record must fit the section and the record
+/// limit, and its fields its body ([`crate::bounds::check_record`]). A file too short for a
+/// footer, or without a summary, passes: the summary reader reports those.
+fn check_summary_section(
+    input: &mut dyn ReadSeek,
+    file_len: u64,
+    options: &ReadOptions,
+) -> Result<(), ReadError> {
+    let Some(footer_at) = file_len.checked_sub(FOOTER_AND_MAGIC) else {
+        return Ok(());
+    };
+    input.seek(SeekFrom::Start(footer_at))?;
+    let mut footer = [0u8; 17];
+    input.read_exact(&mut footer)?;
+    if footer[0] != mcap::records::op::FOOTER {
+        return Ok(());
+    }
+    let summary_start = u64::from_le_bytes([
+        footer[9], footer[10], footer[11], footer[12], footer[13], footer[14], footer[15],
+        footer[16],
+    ]);
+    if summary_start == 0 {
+        return Ok(());
+    }
+    if summary_start > footer_at {
+        return Err(ReadError::BadIndex {
+            what: "the summary section",
+            offset: summary_start,
+            length: 0,
+            file_len,
+        });
+    }
+    input.seek(SeekFrom::Start(summary_start))?;
+    let mut pos = summary_start;
+    let mut body = Vec::new();
+    while pos < footer_at {
+        let mut head = [0u8; 9];
+        input.read_exact(&mut head)?;
+        let opcode = head[0];
+        let length = u64::from_le_bytes([
+            head[1], head[2], head[3], head[4], head[5], head[6], head[7], head[8],
+        ]);
+        let end = (pos + 9).checked_add(length).filter(|&e| e <= footer_at);
+        let Some(end) = end else {
+            return Err(ReadError::BadIndex {
+                what: "a summary record",
+                offset: pos,
+                length,
+                file_len,
+            });
+        };
+        if length > options.record_length_limit {
+            return Err(ReadError::TooLong {
+                what: "a summary record",
+                length,
+                limit: options.record_length_limit,
+            });
+        }
+        body.clear();
+        (&mut *input).take(length).read_to_end(&mut body)?;
+        crate::bounds::check_record(opcode, &body)?;
+        pos = end;
+    }
+    input.seek(SeekFrom::Start(0))?;
+    Ok(())
+}
+
 /// What a [`MessageStream`] knows of a channel.
 #[derive(Debug)]
 struct StreamChannel {
@@ -454,7 +538,7 @@ impl MessageStream<'_> {
                 }
                 LinearReadEvent::Record { opcode, data } => (opcode, data),
             };
-            match mcap::parse_record(opcode, data)? {
+            match crate::bounds::parse_record(opcode, data)? {
                 Record::Schema { header, .. } => {
                     self.schemas.insert(header.id, header.name);
                 }

@@ -9,8 +9,8 @@
 //!
 //! The input is streamed one record at a time within [`ReadOptions`]: a record (a chunk
 //! included) longer than [`ReadOptions::record_length_limit`] ends the readable part, and a
-//! chunk whose declared uncompressed size passes the limit is dropped before it is
-//! decompressed, so memory does not grow with the file.
+//! chunk holding a record longer than the limit is dropped before that record is allocated,
+//! so memory does not grow with the file.
 
 use std::fs::File;
 use std::io::{BufReader, BufWriter, Read, Seek, Write};
@@ -79,10 +79,11 @@ pub fn recover_file(input: &Path, output: &Path) -> Result<RecoverReport, Recove
         source,
     })?;
     let mut sink = BufWriter::new(file);
-    let report = recover_stream(source, &mut sink, &ReadOptions::default()).map_err(|e| match e {
-        RecoverError::Io(source) => read_err(source),
-        e => e,
-    })?;
+    let report =
+        recover_stream(source, &mut sink, &ReadOptions::default()).map_err(|e| match e {
+            RecoverError::Io(source) => read_err(source),
+            e => e,
+        })?;
     sink.into_inner()
         .map_err(|e| RecoverError::Io(e.into_error()))?
         .sync_all()?;
@@ -128,7 +129,7 @@ pub fn recover_stream<R: Read, W: Write + Seek>(
 
     let mut first = records.next_record();
     let profile = match &first {
-        Some(Ok((_, Record::Header(h)))) => {
+        Some(Ok((_, Item::Record(Record::Header(h))))) => {
             let profile = h.profile.clone();
             first = None;
             profile
@@ -149,13 +150,13 @@ pub fn recover_stream<R: Read, W: Write + Seek>(
                 None => break,
             },
         };
-        let Ok((len, record)) = item else {
+        let Ok((len, item)) = item else {
             tail_unreadable = true;
             break;
         };
-        match record {
-            Record::Chunk { header, data } => {
-                match chunk_records(header, &data, options.record_length_limit) {
+        let record = match item {
+            Item::Chunk(raw) => {
+                match chunk_records(&raw, limit) {
                     Some(inner) => {
                         report.chunks_kept += 1;
                         for r in inner {
@@ -167,7 +168,11 @@ pub fn recover_stream<R: Read, W: Write + Seek>(
                         report.bytes_dropped += len;
                     }
                 }
+                continue;
             }
+            Item::Record(record) => record,
+        };
+        match record {
             Record::DataEnd(_) | Record::Footer(_) => {
                 report.input_complete = true;
                 break;
@@ -240,21 +245,38 @@ fn copy<W: Write + Seek>(
     Ok(())
 }
 
-/// Every record of a chunk, or `None` when the chunk does not decompress and parse whole or
-/// declares an uncompressed size past `limit` (checked before decompressing).
-fn chunk_records<'a>(
-    header: mcap::records::ChunkHeader,
-    data: &'a [u8],
-    limit: u64,
-) -> Option<Vec<Record<'a>>> {
-    if header.uncompressed_size > limit {
-        return None;
+/// Every record of a chunk (its whole record: opcode, length, body), or `None` when the
+/// chunk does not decompress and parse whole. A record inside it longer than `limit` drops
+/// it before anything is allocated for the record.
+fn chunk_records(raw: &[u8], limit: usize) -> Option<Vec<Record<'static>>> {
+    let mut reader = LinearReader::new_with_options(
+        LinearReaderOptions::default()
+            .with_skip_start_magic(true)
+            .with_skip_end_magic(true)
+            .with_record_length_limit(limit),
+    );
+    let mut input = raw;
+    let mut out = Vec::new();
+    while let Some(event) = reader.next_event() {
+        match event.ok()? {
+            LinearReadEvent::ReadRequest(n) => {
+                let k = n.min(input.len());
+                reader.insert(k).copy_from_slice(&input[..k]);
+                reader.notify_read(k);
+                input = &input[k..];
+            }
+            LinearReadEvent::Record { opcode, data } => {
+                out.push(crate::bounds::parse_record(opcode, data).ok()?.into_owned());
+            }
+        }
     }
-    mcap::read::ChunkReader::new(header, data)
-        .ok()?
-        .map(|r| r.map(Record::into_owned))
-        .collect::<Result<Vec<_>, _>>()
-        .ok()
+    Some(out)
+}
+
+/// A record of the data section: a chunk, kept raw to be read on its own, or another record.
+enum Item {
+    Chunk(Vec<u8>),
+    Record(Record<'static>),
 }
 
 /// The records of a stream after the magic, each owned and with its full length. Ends at
@@ -270,7 +292,7 @@ struct Records<'r, R> {
 }
 
 impl<R: Read> Records<'_, R> {
-    fn next_record(&mut self) -> Option<Result<(u64, Record<'static>), mcap::McapError>> {
+    fn next_record(&mut self) -> Option<Result<(u64, Item), crate::reader::ReadError>> {
         while let Some(event) = self.reader.next_event() {
             match event {
                 Ok(LinearReadEvent::ReadRequest(n)) => {
@@ -283,15 +305,23 @@ impl<R: Read> Records<'_, R> {
                 }
                 Ok(LinearReadEvent::Record { opcode, data }) => {
                     let len = RECORD_PREFIX + data.len() as u64;
-                    return Some(match mcap::parse_record(opcode, data) {
+                    if opcode == mcap::records::op::CHUNK {
+                        let mut raw = Vec::with_capacity(len as usize);
+                        raw.push(opcode);
+                        raw.extend_from_slice(&(data.len() as u64).to_le_bytes());
+                        raw.extend_from_slice(data);
+                        self.pos += len;
+                        return Some(Ok((len, Item::Chunk(raw))));
+                    }
+                    return Some(match crate::bounds::parse_record(opcode, data) {
                         Ok(record) => {
                             self.pos += len;
-                            Ok((len, record.into_owned()))
+                            Ok((len, Item::Record(record.into_owned())))
                         }
                         Err(e) => Err(e),
                     });
                 }
-                Err(e) => return Some(Err(e)),
+                Err(e) => return Some(Err(e.into())),
             }
         }
         None

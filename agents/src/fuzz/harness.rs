@@ -14,7 +14,7 @@ use std::process::{Child, ChildStdin, Command, ExitStatus, Stdio};
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError};
 use std::time::{Duration, Instant};
 
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use sha2::{Digest, Sha256};
 
@@ -133,8 +133,7 @@ impl Worker {
     }
 
     fn send(&mut self, input: &[u8], seed_index: usize) -> std::io::Result<()> {
-        self.stdin
-            .write_all(&(input.len() as u32).to_le_bytes())?;
+        self.stdin.write_all(&(input.len() as u32).to_le_bytes())?;
         self.stdin.write_all(&(seed_index as u32).to_le_bytes())?;
         self.stdin.write_all(input)?;
         self.stdin.flush()
@@ -178,7 +177,7 @@ pub fn run(options: &FuzzOptions, mut progress: impl FnMut(u64)) -> anyhow::Resu
     report.workers_started = 1;
     let started = Instant::now();
     for i in 0..options.iterations {
-        let seed_index = rng.random_range(0..seeds.len());
+        let seed_index = targets::pick_seed(options.target, &mut rng, seeds.len());
         // One input in 64 is the seed itself: the decoder must still accept it.
         let input = if i % 64 == 0 {
             seeds[seed_index].clone()
@@ -202,7 +201,7 @@ pub fn run(options: &FuzzOptions, mut progress: impl FnMut(u64)) -> anyhow::Resu
                 report.panics += 1;
                 report
                     .saved
-                    .push(save(options, "panic", &input, Some(&message))?);
+                    .push(save(options, "panic", &input, Some(message.as_str()))?);
             }
             Err(RecvTimeoutError::Timeout) => {
                 report.timeouts += 1;
@@ -262,8 +261,13 @@ fn save(
 /// closes, answering each on stdout.
 pub fn worker(target: Target, memory_limit_bytes: u64) -> anyhow::Result<()> {
     limit_address_space(memory_limit_bytes)?;
-    // Panics are reported on the pipe, not printed.
-    std::panic::set_hook(Box::new(|_| {}));
+    // Panics are reported on the pipe with their location, not printed.
+    static LAST_PANIC: std::sync::Mutex<String> = std::sync::Mutex::new(String::new());
+    std::panic::set_hook(Box::new(|info| {
+        if let Ok(mut last) = LAST_PANIC.lock() {
+            *last = info.to_string();
+        }
+    }));
     let mut stdin = BufReader::new(std::io::stdin().lock());
     let mut stdout = std::io::stdout().lock();
     let mut head = [0u8; 8];
@@ -280,12 +284,11 @@ pub fn worker(target: Target, memory_limit_bytes: u64) -> anyhow::Result<()> {
         match verdict {
             Ok(Verdict::Accepted) => stdout.write_all(b"a")?,
             Ok(Verdict::Refused) => stdout.write_all(b"r")?,
-            Err(payload) => {
-                let message = payload
-                    .downcast_ref::<&str>()
-                    .map(|s| (*s).to_owned())
-                    .or_else(|| payload.downcast_ref::<String>().cloned())
-                    .unwrap_or_else(|| "a panic without a message".into());
+            Err(_) => {
+                let message = LAST_PANIC
+                    .lock()
+                    .map(|m| m.clone())
+                    .unwrap_or_else(|_| "a panic".into());
                 stdout.write_all(b"p")?;
                 stdout.write_all(&(message.len() as u32).to_le_bytes())?;
                 stdout.write_all(message.as_bytes())?;

@@ -204,12 +204,13 @@ fn edit_value(rng: &mut impl RngCore, value: &mut Value) {
         1 => *value = Value::Bool(rng.random()),
         2 => *value = numbers[rng.random_range(0..numbers.len())].clone(),
         3 => {
-            let n = [0usize, 1, 256, 70_000][rng.random_range(0..4)];
+            // Past `schemas::limits::MAX_COMPLAINT_BYTES` (16 KiB) at the longest.
+            let n = [0usize, 1, 256, 17_000][rng.random_range(0..4)];
             *value = Value::String("\u{e9}a\"\\\u{0}".chars().cycle().take(n).collect());
         }
         4 => {
-            // Deep nesting.
-            let depth = [8usize, 200, 2_000][rng.random_range(0..3)];
+            // Deep nesting, past serde_json's recursion limit (128) at the deepest.
+            let depth = [8usize, 130, 300][rng.random_range(0..3)];
             let mut v = Value::Null;
             for _ in 0..depth {
                 v = Value::Array(vec![v]);
@@ -235,7 +236,7 @@ fn edit_value(rng: &mut impl RngCore, value: &mut Value) {
             Value::Array(items) if !items.is_empty() => {
                 let i = rng.random_range(0..items.len());
                 let copy = items[i].clone();
-                let times = [1usize, 100, 1_000][rng.random_range(0..3)];
+                let times = [1usize, 10, 200][rng.random_range(0..3)];
                 for _ in 0..times {
                     items.push(copy.clone());
                 }

@@ -140,6 +140,18 @@ pub fn decode(target: Target, bytes: &[u8], seed_index: usize) -> Verdict {
     }
 }
 
+/// The seed an input of `target` starts from, of `n`: uniform, except that the TFLite
+/// target takes the generated one-operator model (seed 0) fifteen times in sixteen, since
+/// each BlazePose model is megabytes.
+pub fn pick_seed(target: Target, rng: &mut impl rand::RngCore, n: usize) -> usize {
+    use rand::Rng as _;
+    if target == Target::Tflite && n > 1 && rng.random_ratio(15, 16) {
+        0
+    } else {
+        rng.random_range(0..n)
+    }
+}
+
 /// The valid seeds of `target`. `models_dir` holds the BlazePose models
 /// (`<models>/blazepose/*.tflite`), used as TFLite seeds when present.
 pub fn seeds(target: Target, models_dir: &Path) -> anyhow::Result<Vec<Vec<u8>>> {
@@ -362,7 +374,8 @@ pub fn glb_container(json: &serde_json::Value, bin: &[u8]) -> Vec<u8> {
 /// `srow` the sform rows (millimetres).
 pub fn nifti_header(dims: [u16; 3], datatype: i16, bitpix: i16, srow: [[f32; 4]; 3]) -> Vec<u8> {
     let mut h = vec![0u8; 352];
-    let put = |h: &mut Vec<u8>, at: usize, bytes: &[u8]| h[at..at + bytes.len()].copy_from_slice(bytes);
+    let put =
+        |h: &mut Vec<u8>, at: usize, bytes: &[u8]| h[at..at + bytes.len()].copy_from_slice(bytes);
     put(&mut h, 0, &348i32.to_le_bytes());
     let dim = [3, dims[0], dims[1], dims[2], 1, 1, 1, 1];
     for (k, d) in dim.iter().enumerate() {

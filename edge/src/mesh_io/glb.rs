@@ -2,6 +2,7 @@
 
 use std::path::Path;
 
+use gltf::accessor::{DataType, Dimensions};
 use gltf::buffer::Source;
 use gltf::mesh::Mode;
 use nalgebra::{Matrix4, Point3};
@@ -17,6 +18,7 @@ const MAX_DEPTH: usize = 256;
 pub(super) fn read(path: &Path, bytes: &[u8], limits: &Limits) -> Result<RawMesh, MeshError> {
     let err = |reason: String| MeshError::parse(path, Format::Glb, reason);
     let too_large = |e| MeshError::too_large(path, Format::Glb, e);
+    precheck(bytes).map_err(err)?;
     let gltf = gltf::Gltf::from_slice(bytes).map_err(|e| err(e.to_string()))?;
     let blob = gltf.blob.as_deref();
     let mut raw = RawMesh::default();
@@ -63,6 +65,72 @@ pub(super) fn read(path: &Path, bytes: &[u8], limits: &Limits) -> Result<RawMesh
     Ok(raw)
 }
 
+/// Checks what the `gltf` crate takes on trust before it parses: a GLB header's length (at
+/// least the header's 12 bytes; a shorter one overflows its subtraction), and that every
+/// primitive attribute names an existing accessor (its validation indexes them unchecked).
+fn precheck(bytes: &[u8]) -> Result<(), String> {
+    let json: std::borrow::Cow<'_, [u8]> = if bytes.starts_with(b"glTF") {
+        let length = bytes
+            .get(8..12)
+            .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+            .ok_or("a GLB header shorter than 12 bytes")?;
+        if length < 12 {
+            return Err(format!("GLB length {length} is shorter than its header"));
+        }
+        gltf::Glb::from_slice(bytes)
+            .map_err(|e| e.to_string())?
+            .json
+    } else {
+        bytes.into()
+    };
+    let root = gltf::json::Root::from_slice(&json).map_err(|e| e.to_string())?;
+    for (m, mesh) in root.meshes.iter().enumerate() {
+        for (p, primitive) in mesh.primitives.iter().enumerate() {
+            for index in primitive.attributes.values() {
+                if index.value() >= root.accessors.len() {
+                    return Err(format!(
+                        "mesh {m} primitive {p}: an attribute names accessor {} of {}",
+                        index.value(),
+                        root.accessors.len()
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Checks what the `gltf` crate's accessor reader computes unchecked: at least one element,
+/// no sparse storage, a stride no shorter than an element, and the element and view extents
+/// without overflow.
+fn check_accessor(a: &gltf::Accessor<'_>, what: &str) -> Result<(), String> {
+    let bad = |why: &str| format!("{what} accessor {}: {why}", a.index());
+    if a.count() == 0 {
+        return Err(bad("no element"));
+    }
+    if a.sparse().is_some() {
+        return Err(bad("sparse storage is not read"));
+    }
+    if let Some(view) = a.view() {
+        let size = a.size();
+        let stride = view.stride().unwrap_or(size);
+        if stride < size {
+            return Err(bad(&format!(
+                "stride {stride} is shorter than its {size}-byte element"
+            )));
+        }
+        let end = stride
+            .checked_mul(a.count() - 1)
+            .and_then(|x| x.checked_add(a.offset()))
+            .and_then(|x| x.checked_add(size));
+        let view_end = view.offset().checked_add(view.length());
+        if end.is_none() || view_end.is_none() {
+            return Err(bad("its extent overflows"));
+        }
+    }
+    Ok(())
+}
+
 fn read_primitive(
     primitive: &gltf::Primitive<'_>,
     blob: Option<&[u8]>,
@@ -75,6 +143,30 @@ fn read_primitive(
         Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan
     ) {
         return Ok(());
+    }
+    if let Some(a) = primitive.get(&gltf::Semantic::Positions) {
+        check_accessor(&a, "POSITION")?;
+        if (a.data_type(), a.dimensions()) != (DataType::F32, Dimensions::Vec3) {
+            return Err(format!(
+                "POSITION accessor {} is {:?} {:?}, not float VEC3",
+                a.index(),
+                a.data_type(),
+                a.dimensions()
+            ));
+        }
+    }
+    if let Some(a) = primitive.indices() {
+        check_accessor(&a, "index")?;
+        if !matches!(a.data_type(), DataType::U8 | DataType::U16 | DataType::U32)
+            || a.dimensions() != Dimensions::Scalar
+        {
+            return Err(format!(
+                "index accessor {} is {:?} {:?}, not an unsigned SCALAR",
+                a.index(),
+                a.data_type(),
+                a.dimensions()
+            ));
+        }
     }
     let reader = primitive.reader(|buffer| match buffer.source() {
         Source::Bin => blob,

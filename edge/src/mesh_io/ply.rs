@@ -174,7 +174,11 @@ fn check_counts(
     body: &[u8],
     limits: &Limits,
 ) -> Result<(), PlyError> {
-    Limits::check("elements", elements.len() as u64, limits.max_elements as u64)?;
+    Limits::check(
+        "elements",
+        elements.len() as u64,
+        limits.max_elements as u64,
+    )?;
     let mut least_bytes = 0u64;
     for element in elements {
         if element.properties.is_empty() {

@@ -3,8 +3,6 @@
 use std::io::Cursor;
 use std::path::Path;
 
-use stl_io::TriangleIterator as _;
-
 use super::{Format, Limits, MeshError, RawMesh};
 
 /// Bytes of a binary STL's header (80) and triangle count (4).

@@ -44,5 +44,6 @@ pub fn blazepose() -> Option<BlazePose> {
 /// A committed test image.
 #[allow(dead_code)]
 pub fn image(name: &str) -> RgbImage {
-    same_edge::camera::image::read_png(&data_dir().join(name), &Default::default()).expect("test image")
+    same_edge::camera::image::read_png(&data_dir().join(name), &Default::default())
+        .expect("test image")
 }

@@ -143,7 +143,8 @@ struct Volume {
 impl Volume {
     /// Reads and checks the header, and skips to the first voxel.
     fn read_header(path: &Path, source: &mut dyn Read) -> Result<Self, AriError> {
-        let h = NiftiHeader::from_reader(&mut *source).map_err(|e| nifti_err(path, e.to_string()))?;
+        let h =
+            NiftiHeader::from_reader(&mut *source).map_err(|e| nifti_err(path, e.to_string()))?;
         if &h.magic != b"n+1\0" {
             return Err(nifti_err(
                 path,

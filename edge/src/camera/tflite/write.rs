@@ -104,4 +104,3 @@ pub fn one_op_model(code: i32) -> Vec<u8> {
     fb.patch(bufs[0], b);
     fb.buf
 }
-
