@@ -139,8 +139,8 @@ fn mcap_string(out: &mut Vec<u8>, s: &str) {
 }
 
 /// An MCAP with one zstd chunk whose only record claims 2^40 bytes; with `summary`, a
-/// summary section with the chunk's index (offsets `chunk_offset_shift` past the truth).
-fn mcap_with_huge_record(summary: bool, chunk_offset_shift: u64) -> Vec<u8> {
+/// summary section with the chunk's index, at `chunk_offset` when given (else the truth).
+fn mcap_with_huge_record(summary: bool, chunk_offset: Option<u64>) -> Vec<u8> {
     let mut out = mcap::MAGIC.to_vec();
     let mut header = Vec::new();
     mcap_string(&mut header, "");
@@ -170,7 +170,7 @@ fn mcap_with_huge_record(summary: bool, chunk_offset_shift: u64) -> Vec<u8> {
     let mut index = Vec::new();
     index.extend_from_slice(&0u64.to_le_bytes());
     index.extend_from_slice(&1u64.to_le_bytes());
-    index.extend_from_slice(&chunk_start.wrapping_add(chunk_offset_shift).to_le_bytes());
+    index.extend_from_slice(&chunk_offset.unwrap_or(chunk_start).to_le_bytes());
     index.extend_from_slice(&chunk_length.to_le_bytes());
     index.extend_from_slice(&0u32.to_le_bytes()); // no message index offsets
     index.extend_from_slice(&0u64.to_le_bytes()); // message index length
@@ -191,16 +191,15 @@ fn mcap_with_huge_record(summary: bool, chunk_offset_shift: u64) -> Vec<u8> {
 fn mcap_record_claiming_2_to_the_40_bytes_is_refused() {
     under_address_limit("mcap_record_claiming_2_to_the_40_bytes_is_refused", || {
         // Without a summary: the reader asks for recovery, and recovery drops the chunk.
-        let cut = mcap_with_huge_record(false, 0);
-        assert!(matches!(
-            RecordingReader::from_bytes(cut.clone()),
-            Err(ReadError::NoSummary)
-        ));
+        let cut = mcap_with_huge_record(false, None);
+        let e = RecordingReader::from_bytes(cut.clone()).unwrap_err();
+        println!("{e}");
+        assert!(matches!(e, ReadError::NoSummary), "{e:?}");
         let report = same_recordings::recover(&cut, Cursor::new(Vec::new())).expect("recover");
         println!("{report:?}");
         assert_eq!((report.chunks_kept, report.chunks_dropped), (0, 1));
         // With a summary: the summary reads, and the messages are refused by the record limit.
-        let whole = mcap_with_huge_record(true, 0);
+        let whole = mcap_with_huge_record(true, None);
         let reader = RecordingReader::from_bytes(whole.clone()).expect("the summary reads");
         let e = reader.messages().unwrap_err();
         println!("{e}");
@@ -234,8 +233,10 @@ fn mcap_record_claiming_2_to_the_40_bytes_is_refused() {
 #[test]
 fn mcap_summary_offsets_past_the_file_are_refused() {
     under_address_limit("mcap_summary_offsets_past_the_file_are_refused", || {
-        for shift in [1u64 << 40, u64::MAX - 4] {
-            let e = RecordingReader::from_bytes(mcap_with_huge_record(true, shift)).unwrap_err();
+        // Past the end, and so close to 2^64 that offset + length overflows.
+        for offset in [1u64 << 40, u64::MAX - 4] {
+            let e =
+                RecordingReader::from_bytes(mcap_with_huge_record(true, Some(offset))).unwrap_err();
             println!("{e}");
             assert!(
                 matches!(
@@ -516,35 +517,38 @@ async fn png_bomb_camera_frame_gets_an_error_report_and_the_edge_keeps_serving()
     edge.await.expect("edge task").expect("edge stops cleanly");
 }
 
-/// The CI smoke of `same bench fuzz`: every target, a modest count each, in workers under
-/// RLIMIT_AS; no panic, abort or hang, and the counts add up.
+/// The CI smoke of `same bench fuzz`: every target in workers under RLIMIT_AS, 10 000
+/// inputs each except the slow MCAP and TFLite targets (2 000 each; see
+/// `docs/results/fuzz.md`); no panic, abort or hang, the counts add up, the seeds decode and
+/// the workers stay under 512 MiB. `SAME_FUZZ_SMOKE_ITERATIONS` sets one count for all.
 #[test]
 fn fuzz_smoke_every_target() {
-    let iterations: u64 = std::env::var("SAME_FUZZ_SMOKE_ITERATIONS")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(SMOKE_ITERATIONS);
+    use same_agents::fuzz::Target;
     let crashes = tempfile::tempdir().expect("tempdir");
-    let out = Command::new(env!("CARGO_BIN_EXE_same"))
-        .args(["bench", "fuzz", "--target", "all", "--json", "--seed", "19"])
-        .args(["--iterations", &iterations.to_string()])
-        .arg("--crash-dir")
-        .arg(crashes.path())
-        .output()
-        .expect("run same bench fuzz");
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    println!("{stdout}");
-    let reports: Vec<serde_json::Value> = stdout
-        .lines()
-        .map(|l| serde_json::from_str(l).expect("one JSON report a line"))
-        .collect();
-    assert_eq!(
-        reports.len(),
-        same_agents::fuzz::Target::all().len(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    for r in &reports {
+    for target in Target::all() {
+        let iterations: u64 = std::env::var("SAME_FUZZ_SMOKE_ITERATIONS")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(match target {
+                Target::Mcap | Target::Tflite => 2_000,
+                _ => 10_000,
+            });
+        let out = Command::new(env!("CARGO_BIN_EXE_same"))
+            .args(["bench", "fuzz", "--json", "--seed", "19"])
+            .args(["--target", &target.to_string()])
+            .args(["--iterations", &iterations.to_string()])
+            .arg("--crash-dir")
+            .arg(crashes.path())
+            .output()
+            .expect("run same bench fuzz");
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        println!("{stdout}");
+        let r: serde_json::Value = serde_json::from_str(stdout.trim()).unwrap_or_else(|e| {
+            panic!(
+                "{target}: one JSON report ({e}): {}",
+                String::from_utf8_lossy(&out.stderr)
+            )
+        });
         let n = |k: &str| r[k].as_u64().unwrap_or(u64::MAX);
         assert_eq!(n("iterations"), iterations, "{r}");
         assert_eq!(
@@ -556,9 +560,96 @@ fn fuzz_smoke_every_target() {
         assert!(n("accepted") > 0, "the unmutated seeds decode: {r}");
         assert!(n("refused") > 0, "mutations are refused: {r}");
         assert!(n("peak_rss_bytes") < 512 << 20, "{r}");
+        assert!(out.status.success(), "{target}");
     }
-    assert!(out.status.success());
 }
 
-/// Inputs per target in the CI smoke (`SAME_FUZZ_SMOKE_ITERATIONS` overrides it).
-const SMOKE_ITERATIONS: u64 = 2_000;
+/// The cube as a GLB whose JSON `edit` changes first.
+fn glb_edited(edit: impl FnOnce(&mut serde_json::Value)) -> Vec<u8> {
+    let mut bin = Vec::new();
+    for c in [0f32, 0., 0., 1., 0., 0., 0., 1., 0.] {
+        bin.extend_from_slice(&c.to_le_bytes());
+    }
+    for i in [0u32, 1, 2] {
+        bin.extend_from_slice(&i.to_le_bytes());
+    }
+    let mut json = serde_json::json!({
+        "asset": {"version": "2.0"},
+        "scene": 0,
+        "scenes": [{"nodes": [0]}],
+        "nodes": [{"mesh": 0}],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "indices": 1}]}],
+        "accessors": [
+            {"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3",
+             "min": [0.0, 0.0, 0.0], "max": [1.0, 1.0, 0.0]},
+            {"bufferView": 1, "componentType": 5125, "count": 3, "type": "SCALAR"}
+        ],
+        "bufferViews": [
+            {"buffer": 0, "byteOffset": 0, "byteLength": 36},
+            {"buffer": 0, "byteOffset": 36, "byteLength": 12}
+        ],
+        "buffers": [{"byteLength": 48}]
+    });
+    edit(&mut json);
+    glb_container(&json, &bin)
+}
+
+/// The inputs `same bench fuzz` found crashing a decoder, each refused with an error now.
+#[test]
+fn fuzz_findings_are_refused() {
+    under_address_limit("fuzz_findings_are_refused", || {
+        // MCAP: a metadata map whose last pair runs past the map; the mcap crate read the
+        // next bytes as a string length and allocated 1.8 GB (an abort under RLIMIT_AS).
+        let found = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../tests/data/fuzz/mcap-metadata-map-pair-past-the-map.mcap");
+        let bytes = std::fs::read(&found).expect("the committed input");
+        let read = RecordingReader::from_bytes(bytes.clone()).and_then(|r| r.messages());
+        let e = read.unwrap_err();
+        println!("{e}");
+        assert!(matches!(e, ReadError::Bounds(_)), "{e:?}");
+        let report = same_recordings::recover(&bytes, Cursor::new(Vec::new())).expect("recover");
+        println!("{report:?}");
+        assert!(report.bytes_dropped > 0);
+
+        // GLB: what the gltf crate took on trust and panicked on.
+        let valid = glb_edited(|_| {});
+        let decode = |bytes: &[u8]| {
+            mesh_io::decode(
+                Path::new("found.glb"),
+                Format::Glb,
+                bytes,
+                Units::M,
+                &mesh_io::Limits::DEFAULT,
+            )
+        };
+        decode(&valid).expect("the unedited GLB reads");
+        let mut short_length = valid.clone();
+        short_length[8..12].copy_from_slice(&4u32.to_le_bytes());
+        let cases = [
+            ("a header length shorter than the header", short_length),
+            (
+                "an attribute naming a missing accessor",
+                glb_edited(|j| {
+                    j["meshes"][0]["primitives"][0]["attributes"]["POSITION"] = 7.into()
+                }),
+            ),
+            (
+                "an accessor of no element",
+                glb_edited(|j| j["accessors"][0]["count"] = 0.into()),
+            ),
+            (
+                "float indices",
+                glb_edited(|j| j["accessors"][1]["componentType"] = 5126.into()),
+            ),
+            (
+                "a stride shorter than its element",
+                glb_edited(|j| j["bufferViews"][0]["byteStride"] = 4.into()),
+            ),
+        ];
+        for (what, bytes) in cases {
+            let e = decode(&bytes).unwrap_err();
+            println!("{what}: {e}");
+            assert!(matches!(e, MeshError::Parse { .. }), "{what}: {e:?}");
+        }
+    });
+}

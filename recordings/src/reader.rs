@@ -244,7 +244,14 @@ impl RecordingReader {
                 .with_record_length_limit(options.limit()),
         );
         while let Some(event) = reader.next_event() {
-            match event? {
+            let event = match event {
+                // An MCAP file that does not end in the magic was cut off: it has no summary.
+                Err(mcap::McapError::BadMagic) if starts_with_magic(&mut input)? => {
+                    return Err(ReadError::NoSummary);
+                }
+                other => other?,
+            };
+            match event {
                 SummaryReadEvent::ReadRequest(n) => {
                     let read = input.read(reader.insert(n))?;
                     reader.notify_read(read);
@@ -426,6 +433,13 @@ impl RecordingReader {
             })
             .collect()
     }
+}
+
+/// Whether `input` starts with the MCAP magic (read from the start).
+fn starts_with_magic(input: &mut dyn ReadSeek) -> Result<bool, ReadError> {
+    input.seek(SeekFrom::Start(0))?;
+    let mut magic = [0u8; 8];
+    Ok(input.read_exact(&mut magic).is_ok() && magic == *mcap::MAGIC)
 }
 
 /// Bytes of the footer record (opcode, length, summary start, summary offset start, CRC)
