@@ -285,6 +285,50 @@ mod tests {
         assert_eq!(m * Vector3::y(), Vector3::z());
     }
 
+    /// The streamed reader gives the `nifti` crate's in-memory volume, voxel for voxel, on
+    /// the shared ICRP 110 phantom (gzipped u8 labels) and the TotalSegmentator example CT
+    /// (i16 Hounsfield units, scaled).
+    #[test]
+    fn streamed_voxels_equal_the_nifti_crates() {
+        use nifti::{NiftiObject as _, ReaderOptions};
+        let shared = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/anatomy");
+        let shared = if shared.exists() {
+            shared
+        } else {
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/anatomy")
+        };
+        let phantom = shared.join("icrp110/AM.nii.gz");
+        let ct = shared.join("totalsegmentator_example/ct.nii.gz");
+        if !phantom.is_file() {
+            assert!(std::env::var_os("CI").is_none(), "CI has shared/");
+            eprintln!("SKIPPED: no {}", phantom.display());
+            return;
+        }
+        let crate_values = |path: &Path| -> Vec<f64> {
+            let obj = ReaderOptions::new().read_file(path).expect("nifti crate");
+            obj.into_volume()
+                .into_nifti_typed_data::<f64>()
+                .expect("typed")
+        };
+        let ours = read_labels(&phantom).expect("streamed");
+        let theirs = crate_values(&phantom);
+        assert_eq!(ours.labels().len(), theirs.len());
+        assert!(
+            ours.labels()
+                .iter()
+                .zip(&theirs)
+                .all(|(&a, &b)| f64::from(a) == b)
+        );
+        if ct.is_file() {
+            let threshold = -200.0;
+            let ours = read_ct_above(&ct, threshold).expect("streamed CT");
+            let theirs = crate_values(&ct);
+            assert_eq!(ours.labels().len(), theirs.len());
+            let inside = |hu: f64| u16::from(hu > threshold);
+            assert!(ours.labels().iter().zip(&theirs).all(|(&a, &b)| a == inside(b)));
+        }
+    }
+
     #[test]
     fn sform_wins_over_qform() {
         let mut h = NiftiHeader {
