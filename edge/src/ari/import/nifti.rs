@@ -304,28 +304,53 @@ mod tests {
             eprintln!("SKIPPED: no {}", phantom.display());
             return;
         }
-        let crate_values = |path: &Path| -> Vec<f64> {
+        // The integer voxels as the `nifti` crate reads them in memory (the former reader).
+        let crate_values = |path: &Path| -> (NiftiHeader, Vec<i32>) {
             let obj = ReaderOptions::new().read_file(path).expect("nifti crate");
-            obj.into_volume()
-                .into_nifti_typed_data::<f64>()
-                .expect("typed")
+            let h = obj.header().clone();
+            let volume = obj.into_volume();
+            let values = match h.data_type().expect("datatype") {
+                NiftiType::Uint8 => volume
+                    .into_nifti_typed_data::<u8>()
+                    .map(|v| v.into_iter().map(i32::from).collect()),
+                NiftiType::Uint16 => volume
+                    .into_nifti_typed_data::<u16>()
+                    .map(|v| v.into_iter().map(i32::from).collect()),
+                NiftiType::Int16 => volume
+                    .into_nifti_typed_data::<i16>()
+                    .map(|v| v.into_iter().map(i32::from).collect()),
+                NiftiType::Int32 => volume.into_nifti_typed_data::<i32>(),
+                other => panic!("{other:?}"),
+            }
+            .expect("typed");
+            (h, values)
         };
         let ours = read_labels(&phantom).expect("streamed");
-        let theirs = crate_values(&phantom);
+        let (_, theirs) = crate_values(&phantom);
         assert_eq!(ours.labels().len(), theirs.len());
         assert!(
             ours.labels()
                 .iter()
                 .zip(&theirs)
-                .all(|(&a, &b)| f64::from(a) == b)
+                .all(|(&a, &b)| a == b.clamp(0, 65535) as u16)
         );
         if ct.is_file() {
             let threshold = -200.0;
             let ours = read_ct_above(&ct, threshold).expect("streamed CT");
-            let theirs = crate_values(&ct);
+            let (h, theirs) = crate_values(&ct);
+            let (slope, inter) = if h.scl_slope == 0.0 {
+                (1.0, 0.0)
+            } else {
+                (f64::from(h.scl_slope), f64::from(h.scl_inter))
+            };
             assert_eq!(ours.labels().len(), theirs.len());
-            let inside = |hu: f64| u16::from(hu > threshold);
-            assert!(ours.labels().iter().zip(&theirs).all(|(&a, &b)| a == inside(b)));
+            let inside = |v: i32| u16::from(slope * f64::from(v) + inter > threshold);
+            assert!(
+                ours.labels()
+                    .iter()
+                    .zip(&theirs)
+                    .all(|(&a, &b)| a == inside(b))
+            );
         }
     }
 
