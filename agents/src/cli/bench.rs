@@ -10,6 +10,7 @@
 //!   first alternates), with the signed/unsigned throughput ratio and the hash chain's own
 //!   speed over the same payloads; and the recorder agent over real loopback Zenoh
 //!   at 30 Hz for S seconds, with the messages published and recorded (zero loss expected).
+//! - `same bench fuzz --target T --iterations N --seed S`: see [`super::bench_fuzz`].
 
 use std::fs::File;
 use std::io::{BufWriter, Write as _};
@@ -42,6 +43,11 @@ pub enum BenchCommand {
     Record(RecordArgs),
     /// Complaint-to-probe latency over loopback with the agents as processes, and their memory.
     E2e(super::bench_e2e::E2eArgs),
+    /// The decoders on mutated valid inputs, in child processes under RLIMIT_AS.
+    Fuzz(super::bench_fuzz::FuzzArgs),
+    /// One fuzz worker (started by `same bench fuzz`).
+    #[command(hide = true)]
+    FuzzWorker(super::bench_fuzz::WorkerArgs),
 }
 
 /// Options of `same bench record`.
@@ -68,6 +74,8 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     match &args.what {
         BenchCommand::Record(a) => record(a),
         BenchCommand::E2e(a) => super::bench_e2e::run(a),
+        BenchCommand::Fuzz(a) => super::bench_fuzz::run(a),
+        BenchCommand::FuzzWorker(a) => super::bench_fuzz::run_worker(a),
     }
 }
 
