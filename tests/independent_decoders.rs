@@ -6,45 +6,14 @@
 //! it is skipped.
 
 mod demo_session;
-
-use std::path::{Path, PathBuf};
-use std::process::Command;
+mod support;
 
 use same_recordings::{RecordingMetadata, RecordingReader, RecordingWriter, WriterOptions};
 use same_schemas::cdr::{self, Header, PoseArray, Time};
 use same_schemas::{MessageKey, examples};
+use std::path::Path;
 
-fn python() -> Option<PathBuf> {
-    match std::env::var_os("SAME_PYTHON") {
-        Some(p) => Some(PathBuf::from(p)),
-        None if std::env::var_os("CI").is_some() => {
-            panic!("SAME_PYTHON must point at the CI venv's python")
-        }
-        None => {
-            eprintln!(
-                "skipped: set SAME_PYTHON to a python with rosbags and mcap (see tools/requirements-ci.txt)"
-            );
-            None
-        }
-    }
-}
-
-fn run_script(python: &Path, script: &str, args: &[&std::ffi::OsStr]) -> serde_json::Value {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../tests/python")
-        .join(script);
-    let out = Command::new(python)
-        .arg(path)
-        .args(args)
-        .output()
-        .expect("run python");
-    assert!(
-        out.status.success(),
-        "{script}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).expect("JSON from the script")
-}
+use support::{python, run_script};
 
 #[test]
 fn rosbags_decodes_our_pose_array() {

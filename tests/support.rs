@@ -4,6 +4,7 @@
 
 use std::io::{BufRead, BufReader};
 use std::net::TcpListener;
+use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdout, Command, Stdio};
 use std::time::Duration;
 
@@ -101,4 +102,39 @@ pub fn spawn_piped(args: &[&str]) -> Running {
 /// Runs `same ARGS` to completion.
 pub fn run(args: &[&str]) -> std::process::Output {
     same(args).output().expect("run same")
+}
+
+/// The independent decoders' python (`SAME_PYTHON`, the venv `.ci/run` makes): required
+/// under CI; elsewhere `None`, and the caller's test says it is skipped.
+pub fn python() -> Option<PathBuf> {
+    match std::env::var_os("SAME_PYTHON") {
+        Some(p) => Some(PathBuf::from(p)),
+        None if std::env::var_os("CI").is_some() => {
+            panic!("SAME_PYTHON must point at the CI venv's python")
+        }
+        None => {
+            eprintln!(
+                "skipped: set SAME_PYTHON to a python with rosbags and mcap (see tools/requirements-ci.txt)"
+            );
+            None
+        }
+    }
+}
+
+/// Runs a script of `tests/python` and parses its JSON output.
+pub fn run_script(python: &Path, script: &str, args: &[&std::ffi::OsStr]) -> serde_json::Value {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../tests/python")
+        .join(script);
+    let out = Command::new(python)
+        .arg(path)
+        .args(args)
+        .output()
+        .expect("run python");
+    assert!(
+        out.status.success(),
+        "{script}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("JSON from the script")
 }

@@ -95,6 +95,17 @@ struct Sessions {
 }
 
 impl Sessions {
+    /// Keeps `observation` as the session's latest unless a newer one (by publish time) is
+    /// kept already: a publisher's history can deliver an older observation after a live one.
+    fn observe(&mut self, session: &SessionId, observation: BodyObservation) {
+        let newer = self.observations.get(session).is_none_or(|kept| {
+            kept.envelope.publish_time_ns <= observation.envelope.publish_time_ns
+        });
+        if newer {
+            self.observations.insert(session.clone(), observation);
+        }
+    }
+
     /// Notes that `session` is active; forgets the oldest sessions beyond `capacity`.
     fn touch(&mut self, session: &SessionId, capacity: usize) -> bool {
         let new = !self.seen.contains(session);
@@ -250,7 +261,7 @@ pub async fn run(
             o = observations.recv() => {
                 let Some(o) = o else { break };
                 let session = o.key.session.clone();
-                state.observations.insert(session.clone(), o.message);
+                state.observe(&session, o.message);
                 session
             }
             t = targets.recv() => {

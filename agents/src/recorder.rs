@@ -17,9 +17,12 @@ use same_recordings::{
     SceneRecorder, WriterOptions,
 };
 use same_schemas::{AgentId, AgentRole, AnyMessage, MessageKey, now_ns};
-use zenoh_ext::{AdvancedSubscriberBuilderExt, HistoryConfig, RecoveryConfig};
 
 use crate::runtime::{Bus, liveliness};
+
+mod intake;
+pub use intake::BACKLOG_BYTES;
+use intake::Intake;
 
 /// How often the chunk in progress of every open file is closed and flushed: a crash loses
 /// at most this much.
@@ -66,6 +69,14 @@ pub struct RecorderReport {
     pub undecoded: u64,
     /// Foxglove scene and transform messages written.
     pub scene_messages: u64,
+    /// Second copies dropped (the live and the history subscriber both deliver a sample;
+    /// a restarted recorder receives the publishers' history again).
+    pub duplicates: u64,
+    /// Samples that advanced publishers' sequence numbers say were sent and that neither
+    /// subscriber received, even after recovery.
+    pub missed: u64,
+    /// Samples dropped because the intake's backlog was past [`BACKLOG_BYTES`].
+    pub overloaded: u64,
 }
 
 /// The metadata every file of a recording run carries: this build, its platform (which the
@@ -107,13 +118,7 @@ pub async fn run(
     };
     let mut writer = RotatingWriter::new(policy, metadata(config), WriterOptions::default(), None)?;
     let mut scenes = SceneRecorder::new(SCENE_OPTIONS);
-    let subscriber = bus
-        .session()
-        .declare_subscriber(config.keyexpr.clone())
-        .history(HistoryConfig::default().detect_late_publishers())
-        .recovery(RecoveryConfig::default().heartbeat())
-        .await
-        .map_err(|e| anyhow::anyhow!("subscribing to {}: {e}", config.keyexpr))?;
+    let mut intake = Intake::declare(bus, &config.keyexpr).await?;
     let _token = liveliness::declare(bus.session(), AgentRole::Recorder, &config.agent).await?;
     tracing::info!(keyexpr = %config.keyexpr, dir = %config.out_dir.display(), "recording");
 
@@ -129,32 +134,38 @@ pub async fn run(
                     tracing::info!(file = %file.display(), "session idle: file finished");
                 }
             }
-            sample = subscriber.recv_async() => {
-                let Ok(sample) = sample else { break };
-                let log_time_ns = sample
-                    .timestamp()
-                    .map_or_else(now_ns, |t| u64::try_from(t.get_time().to_duration().as_nanos()).unwrap_or(u64::MAX));
-                let payload = sample.payload().to_bytes();
-                match writer.write_received(sample.key_expr().as_str(), &payload, log_time_ns)? {
+            sample = intake.next() => {
+                let Some(sample) = sample else { break };
+                if !intake.first_copy(&sample) {
+                    report.duplicates += 1;
+                    continue;
+                }
+                let (key, payload, log_time_ns) = (&sample.key, &sample.payload, sample.log_time_ns);
+                match writer.write_received(key, payload, log_time_ns)? {
                     Received::Message(message) => {
                         report.messages += 1;
                         if config.scenes {
-                            report.scene_messages += write_scene(
-                                &mut writer,
-                                &mut scenes,
-                                sample.key_expr().as_str(),
-                                &message,
-                                log_time_ns,
-                            )?;
+                            report.scene_messages +=
+                                write_scene(&mut writer, &mut scenes, key, &message, log_time_ns)?;
                         }
                     }
                     Received::Undecoded(why) => {
                         report.undecoded += 1;
-                        tracing::warn!(key = %sample.key_expr(), "recorded an undecoded payload: {why}");
+                        tracing::warn!(key, "recorded an undecoded payload: {why}");
                     }
                 }
             }
         }
+    }
+    report.missed = intake.missed();
+    report.overloaded = intake.overloaded();
+    if report.missed + report.overloaded > 0 {
+        tracing::error!(
+            missed = report.missed,
+            overloaded = report.overloaded,
+            "the recording has gaps: samples the publishers' sequence numbers say were sent \
+             were never received (missed), or arrived past the intake's backlog (overloaded)"
+        );
     }
     report.files = writer.finish()?;
     Ok(report)

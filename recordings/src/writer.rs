@@ -197,8 +197,8 @@ impl<W: Write + Seek> RecordingWriter<W> {
     }
 
     /// Records a payload as received from Zenoh: on its typed channel when the key parses and
-    /// the payload decodes as the key's kind (the bytes are kept exactly as received),
-    /// otherwise on the key's undecoded channel.
+    /// the payload decodes as a valid message of the key's kind and route (the bytes are kept
+    /// exactly as received), otherwise on the key's undecoded channel, with the reason.
     pub fn write_received(
         &mut self,
         key_expr: &str,
@@ -208,7 +208,7 @@ impl<W: Write + Seek> RecordingWriter<W> {
         let decoded = MessageKey::parse(key_expr)
             .map_err(Undecoded::from)
             .and_then(|key| {
-                AnyMessage::decode(key.kind, payload)
+                same_schemas::decode_for_key::<AnyMessage>(&key, payload)
                     .map(|m| (key, m))
                     .map_err(Undecoded::from)
             });

@@ -33,7 +33,7 @@ pub use geometry::{BlobRef, Frame, FramedPose, Mat3, Mesh, Pose, Quaternion, Tra
 pub use ids::{AgentId, BedId, ComplaintId, MessageId, SessionId, SiteId};
 pub use keys::{KeyFilter, MessageKey, Namespace};
 pub use kind::MessageKind;
-pub use message::{AnyMessage, Decoded, Message, SCHEMA_VERSION};
+pub use message::{AnyMessage, Decoded, Message, SCHEMA_VERSION, decode_for_key};
 pub use messages::*;
 pub use validate::Validate;
 pub use vocab::{LabelSource, LocationKey, OrganKey};

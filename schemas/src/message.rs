@@ -8,7 +8,9 @@ use serde::Serialize;
 use serde::de::DeserializeOwned;
 
 use crate::envelope::Envelope;
+use crate::error::DecodeError;
 use crate::error::{ValidationError, Violation};
+use crate::keys::MessageKey;
 use crate::kind::MessageKind;
 use crate::validate::Validate;
 
@@ -144,6 +146,26 @@ pub trait Decoded: Sized + Send + 'static {
     fn decode_kind(kind: MessageKind, bytes: &[u8]) -> Result<Self, crate::DecodeError>;
     /// The decoded message's envelope.
     fn envelope_of(&self) -> &Envelope;
+}
+
+/// Decodes a payload received on `key`: a valid message of the key's kind whose envelope's
+/// route is the key's. The one way every receiver (agents, the recorder) reads a payload.
+pub fn decode_for_key<T: Decoded>(key: &MessageKey, bytes: &[u8]) -> Result<T, DecodeError> {
+    let message = T::decode_kind(key.kind, bytes)?;
+    let route = &message.envelope_of().route;
+    if route.site != key.site || route.bed != key.bed || route.session != key.session {
+        return Err(DecodeError::Invalid {
+            kind: key.kind.as_str(),
+            error: ValidationError::at(
+                "route",
+                Violation::Other(format!(
+                    "the envelope's route does not match the key `{key}`"
+                )),
+            )
+            .in_field("envelope"),
+        });
+    }
+    Ok(message)
 }
 
 impl<M: Message> Decoded for M {

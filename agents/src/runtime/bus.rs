@@ -41,6 +41,7 @@ use zenoh_ext::{
     AdvancedSubscriberBuilderExt, CacheConfig, HistoryConfig, MissDetectionConfig, RecoveryConfig,
 };
 
+use super::intake::{Seen, sample_digest};
 use super::qos;
 use super::report_limit::{ReportKey, ReportLimiter, ReportLimits, Verdict};
 
@@ -259,7 +260,7 @@ impl Bus {
         &self,
         keyexpr: &str,
     ) -> Result<TypedSubscriber<T>, BusError> {
-        let (queue, rx) = self.queue::<T>(keyexpr);
+        let (queue, rx) = self.queue::<T>(keyexpr, None);
         let sub = self
             .session
             .declare_subscriber(keyexpr)
@@ -298,16 +299,25 @@ impl Bus {
         })
     }
 
-    /// Subscribes through an advanced subscriber: it receives the history cached by advanced
-    /// publishers that joined before it (late joiners), detects late publishers, and recovers
-    /// missed samples through the publishers' heartbeats.
+    /// Subscribes with history: a plain subscriber for the live samples and an advanced one
+    /// for the history cached by advanced publishers that joined before it (late joiners),
+    /// late publishers, and missed samples recovered through the publishers' heartbeats. Both
+    /// feed one queue, and the second copy of a sample is dropped before it is decoded (see
+    /// [`super::intake`] for why the advanced subscriber alone loses samples).
     pub async fn subscribe_with_history<T: Decoded>(
         &self,
         filter: &KeyFilter,
     ) -> Result<TypedSubscriber<T>, BusError> {
         let k = filter.to_string();
-        let (queue, rx) = self.queue::<T>(&k);
-        let sub = self
+        let seen = Arc::new(Mutex::new(Seen::default()));
+        let (queue, rx) = self.queue::<T>(&k, Some(seen));
+        let live = self
+            .session
+            .declare_subscriber(k.clone())
+            .callback(queue.clone())
+            .await
+            .map_err(zenoh_err("declare subscriber", &k))?;
+        let history = self
             .session
             .declare_subscriber(k.clone())
             .history(HistoryConfig::default().detect_late_publishers())
@@ -317,7 +327,7 @@ impl Bus {
             .await
             .map_err(zenoh_err("declare advanced subscriber", &k))?;
         Ok(TypedSubscriber {
-            _source: Source::Advanced(sub),
+            _source: Source::WithHistory { live, history },
             messages: tokio::sync::Mutex::new(rx),
         })
     }
@@ -456,8 +466,9 @@ impl Bus {
     fn queue<T: Decoded>(
         &self,
         filter: &str,
+        seen: Option<Arc<Mutex<Seen>>>,
     ) -> (
-        impl Fn(Sample) + Send + Sync + 'static,
+        impl Fn(Sample) + Clone + Send + Sync + 'static,
         mpsc::Receiver<Received<T>>,
     ) {
         let (tx, rx) = mpsc::channel(SUBSCRIBER_QUEUE);
@@ -468,6 +479,13 @@ impl Bus {
             let key = sample.key_expr().as_str();
             let bytes = sample.payload().to_bytes();
             tracing::trace!(key, bytes = bytes.len(), "sample");
+            if let Some(seen) = &seen {
+                let mut seen = seen.lock().unwrap_or_else(PoisonError::into_inner);
+                if !seen.first(&sample_digest(key, &bytes)) {
+                    tracing::trace!(key, "second copy dropped");
+                    return;
+                }
+            }
             let received = match decode_sample::<T>(key, &bytes) {
                 Ok((key, message)) => Received {
                     key,
@@ -601,7 +619,12 @@ impl RawSubscriber {
 #[derive(Debug)]
 enum Source {
     Plain(#[allow(dead_code)] Subscriber<()>),
-    Advanced(#[allow(dead_code)] AdvancedSubscriber<()>),
+    WithHistory {
+        #[allow(dead_code)]
+        live: Subscriber<()>,
+        #[allow(dead_code)]
+        history: AdvancedSubscriber<()>,
+    },
 }
 
 /// A subscriber that yields only valid, decoded messages, through a bounded queue (see the
@@ -627,7 +650,7 @@ fn zenoh_time_ns(sample: &Sample) -> Option<u64> {
         .map(|t| u64::try_from(t.get_time().to_duration().as_nanos()).unwrap_or(u64::MAX))
 }
 
-/// Decodes a payload received on `key`. Never panics.
+/// Decodes a payload received on `key` (see [`same_schemas::decode_for_key`]). Never panics.
 pub fn decode_sample<T: Decoded>(
     key: &str,
     bytes: &[u8],
@@ -637,19 +660,6 @@ pub fn decode_sample<T: Decoded>(
         field: "<key>".into(),
         message: e.to_string(),
     })?;
-    let message = T::decode_kind(parsed.kind, bytes)?;
-    let route = &message.envelope_of().route;
-    if route.site != parsed.site || route.bed != parsed.bed || route.session != parsed.session {
-        return Err(same_schemas::DecodeError::Invalid {
-            kind: parsed.kind.as_str(),
-            error: ValidationError::at(
-                "route",
-                same_schemas::Violation::Other(format!(
-                    "the envelope's route does not match the key `{key}`"
-                )),
-            )
-            .in_field("envelope"),
-        });
-    }
+    let message = same_schemas::decode_for_key(&parsed, bytes)?;
     Ok((parsed, message))
 }

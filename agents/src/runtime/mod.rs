@@ -4,6 +4,7 @@
 pub mod bus;
 pub mod config;
 pub mod history;
+pub mod intake;
 pub mod liveliness;
 pub mod logging;
 pub mod qos;
