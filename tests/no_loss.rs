@@ -121,3 +121,181 @@ async fn three_concurrent_publishers_lose_nothing_in_the_recording() {
         sent.iter().map(String::as_str).collect::<BTreeSet<_>>()
     );
 }
+
+/// A grounded liver target on `route`, as the cloud agent would publish it.
+fn liver_target(bus: &same_agents::runtime::Bus, route: &Route) -> same_schemas::GroundedTarget {
+    let AnyMessage::Target(mut t) = examples::example(MessageKind::Target, route) else {
+        unreachable!("the target example is a target")
+    };
+    t.envelope = bus.envelope(route.clone(), []);
+    t.primary.organ = same_schemas::OrganKey::new("liver").expect("organ");
+    t.primary.locations.truncate(0);
+    t.primary.locations.push(same_schemas::RankedLocation {
+        location: same_schemas::LocationKey::WHOLE,
+        score: 1.0,
+    });
+    t.secondary.clear();
+    *t
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn sixteen_observations_published_at_once_for_one_bed_each_end_their_session() {
+    use same_agents::edge_agent::{self, EdgeAgent, EdgeConfig};
+    use same_agents::edge_stages::EdgeStages;
+
+    const SESSIONS: usize = 16;
+    let port = free_port();
+    let _router = open(Mode::Router, &[], &[endpoint(port)]).await;
+    let edge_bus = open(Mode::Client, &[endpoint(port)], &[]).await;
+    let stages = std::sync::Arc::new(EdgeStages::committed().expect("stages"));
+    let agent = EdgeAgent::new(
+        edge_bus,
+        stages,
+        "site-o".parse().expect("id"),
+        "bed-1".parse().expect("id"),
+        AgentId::new("edge-o").expect("id"),
+        EdgeConfig::default(),
+    )
+    .await
+    .expect("edge agent");
+    let (ready_tx, ready_rx) = tokio::sync::oneshot::channel();
+    let (stop_tx, stop_rx) = tokio::sync::oneshot::channel::<()>();
+    let edge = tokio::spawn(edge_agent::run(
+        agent,
+        move || {
+            let _ = ready_tx.send(());
+        },
+        async move {
+            let _ = stop_rx.await;
+        },
+    ));
+    ready_rx.await.expect("edge ready");
+
+    let bus = open(Mode::Client, &[endpoint(port)], &[]).await;
+    let answers = bus
+        .subscribe::<AnyMessage>(&KeyFilter::all())
+        .await
+        .expect("subscribe");
+    let (answer_tx, mut answer_rx) = tokio::sync::mpsc::unbounded_channel();
+    let drain = tokio::spawn(async move {
+        while let Some(r) = answers.recv().await {
+            if matches!(r.message, AnyMessage::ProbeInit(_) | AnyMessage::Error(_))
+                && answer_tx.send(r).is_err()
+            {
+                break;
+            }
+        }
+    });
+    tokio::time::sleep(Duration::from_millis(500)).await;
+
+    // Sixteen observations at once, each from its own client session (plain puts, as a
+    // camera pipeline or another client would publish them), then one target per session.
+    let model = same_edge::body::BodyModel::committed().expect("body model");
+    let sessions: Vec<Route> = (0..SESSIONS)
+        .map(|i| {
+            let mut r = examples::route();
+            r.site = "site-o".parse().expect("id");
+            r.bed = "bed-1".parse().expect("id");
+            r.session = SessionId::new(format!("obs-{i}")).expect("id");
+            r
+        })
+        .collect();
+    let mut publishers = Vec::new();
+    for route in &sessions {
+        let publisher = open(Mode::Client, &[endpoint(port)], &[]).await;
+        let mut observation =
+            same_agents::demo::synthetic_observation(&model, publisher.envelope(route.clone(), []))
+                .expect("observation");
+        observation.skin = None;
+        publishers.push((publisher, observation));
+    }
+    let puts = publishers.into_iter().map(|(publisher, observation)| {
+        tokio::spawn(async move {
+            publisher.publish(&observation).await.expect("publish");
+            publisher
+        })
+    });
+    let mut keep = Vec::new();
+    for p in puts {
+        keep.push(p.await.expect("join"));
+    }
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    for route in &sessions {
+        bus.publish(&liver_target(&bus, route))
+            .await
+            .expect("target");
+    }
+
+    let mut ended = BTreeSet::new();
+    let deadline = tokio::time::Instant::now() + Duration::from_secs(300);
+    while ended.len() < SESSIONS {
+        let Ok(Some(r)) = tokio::time::timeout_at(deadline, answer_rx.recv()).await else {
+            break;
+        };
+        if let AnyMessage::Error(e) = &r.message {
+            eprintln!("session {} ended in an error: {}", r.key.session, e.text);
+        }
+        ended.insert(r.key.session.to_string());
+    }
+    let missing: Vec<String> = sessions
+        .iter()
+        .map(|r| r.session.to_string())
+        .filter(|s| !ended.contains(s))
+        .collect();
+    assert!(missing.is_empty(), "sessions that never ended: {missing:?}");
+    let _ = stop_tx.send(());
+    edge.await.expect("join").expect("edge agent");
+    drain.abort();
+    drop(keep);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_reader_that_stops_early_ends_watch_cleanly() {
+    let port = free_port();
+    let _router = open(Mode::Router, &[], &[endpoint(port)]).await;
+    let ep = endpoint(port);
+    let mut watch = support::spawn_piped(&[
+        "--mode",
+        "client",
+        "--no-multicast",
+        "--connect",
+        &ep,
+        "watch",
+        "--json",
+    ]);
+    let bus = open(Mode::Client, &[endpoint(port)], &[]).await;
+    let route = examples::route();
+    let mut lines = watch.lines();
+    // Publish until the watcher has printed one line, then close the pipe (as `| head -1`
+    // does) and publish on: its next write meets the closed pipe.
+    let mut n = 0;
+    let first = loop {
+        let (key, bytes, _) = complaint(&route, n);
+        bus.put_raw(&key, bytes).await.expect("put");
+        n += 1;
+        if n == 1 {
+            break tokio::task::spawn_blocking(move || {
+                let line = lines.next();
+                drop(lines);
+                line
+            })
+            .await
+            .expect("join");
+        }
+    };
+    assert!(first.is_some_and(|l| l.is_ok()), "one line read");
+    let status = loop {
+        let (key, bytes, _) = complaint(&route, n);
+        bus.put_raw(&key, bytes).await.expect("put");
+        n += 1;
+        if let Some(status) = watch.0.try_wait().expect("wait") {
+            break Some(status);
+        }
+        if n > 600 {
+            break None;
+        }
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    };
+    let status = status.expect("same watch ends once its reader has gone");
+    assert!(status.success(), "a closed pipe is not a failure: {status:?}");
+}

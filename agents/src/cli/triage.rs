@@ -1,6 +1,7 @@
 //! `same triage "COMPLAINT" --site S --bed B`: publishes a complaint for a bed and waits for
 //! its grounded target and probe initialization (remote triage's client).
 
+use std::io::Write;
 use std::process::ExitCode;
 use std::time::Duration;
 
@@ -127,11 +128,14 @@ pub async fn run(zenoh: &ZenohArgs, args: Args) -> anyhow::Result<ExitCode> {
             _ => {}
         }
     }
+    let mut out = std::io::stdout().lock();
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&answer)?);
+        writeln!(out, "{}", serde_json::to_string_pretty(&answer)?)?;
     } else {
-        print_answer(&route, &answer);
+        print_answer(&mut out, &route, &answer)?;
     }
+    out.flush()?;
+    drop(out);
     crate::runtime::close(session).await?;
     Ok(if answer.probe_init.is_some() {
         ExitCode::SUCCESS
@@ -140,8 +144,13 @@ pub async fn run(zenoh: &ZenohArgs, args: Args) -> anyhow::Result<ExitCode> {
     })
 }
 
-fn print_answer(route: &Route, answer: &Answer) {
-    println!("session {}/{}/{}", route.site, route.bed, route.session);
+/// Writes the answer for a person; a closed pipe (`| head`) is an error the caller ends on.
+fn print_answer(out: &mut impl Write, route: &Route, answer: &Answer) -> std::io::Result<()> {
+    writeln!(
+        out,
+        "session {}/{}/{}",
+        route.site, route.bed, route.session
+    )?;
     if let Some(t) = &answer.target {
         let locations: Vec<&str> = t
             .primary
@@ -149,7 +158,8 @@ fn print_answer(route: &Route, answer: &Answer) {
             .iter()
             .map(|l| l.location.as_str())
             .collect();
-        println!(
+        writeln!(
+            out,
             "target: {} ({:?}), locations {}, confidence {:.2}{}",
             t.primary.organ.as_str(),
             t.primary.task,
@@ -160,21 +170,28 @@ fn print_answer(route: &Route, answer: &Answer) {
             } else {
                 ""
             }
-        );
+        )?;
     }
     if let Some(p) = &answer.probe_init {
         for target in &p.targets {
-            println!("probe: {} {}", p.organ.as_str(), target.location.as_str());
+            writeln!(
+                out,
+                "probe: {} {}",
+                p.organ.as_str(),
+                target.location.as_str()
+            )?;
             for c in &target.candidates {
-                println!(
+                writeln!(
+                    out,
                     "  #{} contact {:?} m, score {:.3} (s_align {:.3}, s_skel {:.3})",
                     c.rank, c.contact, c.score, c.s_align, c.s_skel
-                );
+                )?;
             }
         }
     }
     for e in &answer.errors {
-        println!(
+        writeln!(
+            out,
             "error ({:?}{}): {}",
             e.cause,
             e.stage
@@ -182,9 +199,10 @@ fn print_answer(route: &Route, answer: &Answer) {
                 .map(|s| format!(", {s}"))
                 .unwrap_or_default(),
             e.text
-        );
+        )?;
     }
     if answer.timed_out {
-        println!("no probe initialization before the wait ran out");
+        writeln!(out, "no probe initialization before the wait ran out")?;
     }
+    Ok(())
 }

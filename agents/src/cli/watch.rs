@@ -1,5 +1,7 @@
 //! `same watch [KEYEXPR]`: pretty-print live messages as they arrive.
 
+use std::io::Write as _;
+
 use std::process::ExitCode;
 
 use same_schemas::{AnyMessage, KeyFilter};
@@ -36,13 +38,15 @@ pub async fn run(zenoh: &ZenohArgs, args: Args) -> anyhow::Result<ExitCode> {
             () = &mut stop => break,
             received = sub.recv() => {
                 let Some(r) = received else { break };
+                let mut out = std::io::stdout().lock();
                 if args.json {
-                    println!("{}", serde_json::json!({ "key": r.key.to_string(), "message": r.message }));
+                    writeln!(out, "{}", serde_json::json!({ "key": r.key.to_string(), "message": r.message }))?;
                 } else {
                     let env = r.message.envelope();
-                    println!("── {} · {} · {} · {}", r.key, r.message.kind().type_name(), env.message_id, env.producer.name);
-                    println!("{}", serde_json::to_string_pretty(&r.message)?);
+                    writeln!(out, "── {} · {} · {} · {}", r.key, r.message.kind().type_name(), env.message_id, env.producer.name)?;
+                    writeln!(out, "{}", serde_json::to_string_pretty(&r.message)?)?;
                 }
+                out.flush()?;
                 seen += 1;
                 if args.count.is_some_and(|n| seen >= n) {
                     break;
