@@ -266,36 +266,39 @@ async fn a_reader_that_stops_early_ends_watch_cleanly() {
     let bus = open(Mode::Client, &[endpoint(port)], &[]).await;
     let route = examples::route();
     let mut lines = watch.lines();
-    // Publish until the watcher has printed one line, then close the pipe (as `| head -1`
-    // does) and publish on: its next write meets the closed pipe.
+    // Publish until the watcher has printed one line (it may subscribe after the first
+    // puts), then close the pipe, as `| head -1` does, and publish on: its next write meets
+    // the closed pipe.
+    let (read_tx, mut read_rx) = tokio::sync::oneshot::channel();
+    std::thread::spawn(move || {
+        let line = lines.next();
+        drop(lines);
+        let _ = read_tx.send(line.is_some_and(|l| l.is_ok()));
+    });
     let mut n = 0;
-    let first = loop {
-        let (key, bytes, _) = complaint(&route, n);
-        bus.put_raw(&key, bytes).await.expect("put");
-        n += 1;
-        if n == 1 {
-            break tokio::task::spawn_blocking(move || {
-                let line = lines.next();
-                drop(lines);
-                line
-            })
-            .await
-            .expect("join");
-        }
-    };
-    assert!(first.is_some_and(|l| l.is_ok()), "one line read");
+    let mut read = None;
     let status = loop {
         let (key, bytes, _) = complaint(&route, n);
         bus.put_raw(&key, bytes).await.expect("put");
         n += 1;
+        if read.is_none() {
+            read = read_rx.try_recv().ok();
+        }
         if let Some(status) = watch.0.try_wait().expect("wait") {
             break Some(status);
         }
-        if n > 600 {
+        if n > 1200 {
             break None;
         }
         tokio::time::sleep(Duration::from_millis(50)).await;
     };
+    if read.is_none() {
+        read = read_rx.await.ok();
+    }
+    assert_eq!(read, Some(true), "one line read before the pipe closed");
     let status = status.expect("same watch ends once its reader has gone");
-    assert!(status.success(), "a closed pipe is not a failure: {status:?}");
+    assert!(
+        status.success(),
+        "a closed pipe is not a failure: {status:?}"
+    );
 }

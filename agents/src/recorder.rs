@@ -136,26 +136,20 @@ pub async fn run(
             }
             sample = intake.next() => {
                 let Some(sample) = sample else { break };
-                if !intake.first_copy(&sample) {
-                    report.duplicates += 1;
-                    continue;
-                }
-                let (key, payload, log_time_ns) = (&sample.key, &sample.payload, sample.log_time_ns);
-                match writer.write_received(key, payload, log_time_ns)? {
-                    Received::Message(message) => {
-                        report.messages += 1;
-                        if config.scenes {
-                            report.scene_messages +=
-                                write_scene(&mut writer, &mut scenes, key, &message, log_time_ns)?;
-                        }
-                    }
-                    Received::Undecoded(why) => {
-                        report.undecoded += 1;
-                        tracing::warn!(key, "recorded an undecoded payload: {why}");
-                    }
-                }
+                record(&mut writer, &mut scenes, &mut report, &mut intake, config, &sample)?;
             }
         }
+    }
+    // Stopped: what was received is written before the files are finished.
+    while let Some(sample) = intake.try_next() {
+        record(
+            &mut writer,
+            &mut scenes,
+            &mut report,
+            &mut intake,
+            config,
+            &sample,
+        )?;
     }
     report.missed = intake.missed();
     report.overloaded = intake.overloaded();
@@ -169,6 +163,35 @@ pub async fn run(
     }
     report.files = writer.finish()?;
     Ok(report)
+}
+
+/// Records one sample from the intake: once, in its session's file, with its scenes.
+fn record(
+    writer: &mut RotatingWriter,
+    scenes: &mut SceneRecorder,
+    report: &mut RecorderReport,
+    intake: &mut Intake,
+    config: &RecorderConfig,
+    sample: &intake::Sample,
+) -> anyhow::Result<()> {
+    if !intake.first_copy(sample) {
+        report.duplicates += 1;
+        return Ok(());
+    }
+    let (key, log_time_ns) = (sample.key.as_str(), sample.log_time_ns);
+    match writer.write_received(key, &sample.payload, log_time_ns)? {
+        Received::Message(message) => {
+            report.messages += 1;
+            if config.scenes {
+                report.scene_messages += write_scene(writer, scenes, key, &message, log_time_ns)?;
+            }
+        }
+        Received::Undecoded(why) => {
+            report.undecoded += 1;
+            tracing::warn!(key, "recorded an undecoded payload: {why}");
+        }
+    }
+    Ok(())
 }
 
 /// Writes the scene messages of `message`, received on `key_expr`, into the file of the

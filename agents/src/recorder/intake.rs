@@ -132,6 +132,15 @@ impl Intake {
         Some(sample)
     }
 
+    /// The next sample already queued, without waiting (to drain the queue at a stop).
+    pub fn try_next(&mut self) -> Option<Sample> {
+        let sample = self.queue.try_recv().ok()?;
+        self.counters
+            .backlog_bytes
+            .fetch_sub(sample.payload.len() as u64, Ordering::AcqRel);
+        Some(sample)
+    }
+
     /// Whether `sample` is the first copy of its key and bytes.
     pub fn first_copy(&mut self, sample: &Sample) -> bool {
         self.seen
