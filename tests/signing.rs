@@ -5,6 +5,8 @@
 //! code. The Python check (`tests/python/verify_chain.py`, hashlib and `cryptography`)
 //! verifies the chain and signature independently, and fails on the edited file.
 
+mod support;
+
 use std::io::Cursor;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -14,6 +16,7 @@ use same_agents::cli::ground::{Method, load_grounder};
 use same_agents::demo;
 use same_agents::runtime::{Bus, Mode, ZenohArgs};
 use same_recordings::{PublicKey, RecorderKey};
+use support::python;
 
 fn same(args: &[&std::ffi::OsStr]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_same"))
@@ -151,21 +154,6 @@ fn split_session(file: &Path, dir: &Path, key: RecorderKey) -> Vec<PathBuf> {
     let files = w.finish().expect("finish");
     assert_eq!(files.len(), 2, "{files:?}");
     files
-}
-
-fn python() -> Option<PathBuf> {
-    match std::env::var_os("SAME_PYTHON") {
-        Some(p) => Some(PathBuf::from(p)),
-        None if std::env::var_os("CI").is_some() => {
-            panic!("SAME_PYTHON must point at the CI venv's python")
-        }
-        None => {
-            eprintln!(
-                "python check skipped: set SAME_PYTHON to a python with mcap and cryptography (tools/requirements-ci.txt)"
-            );
-            None
-        }
-    }
 }
 
 /// `verify_chain.py FILE --trust HEX`: its success and JSON.
