@@ -408,13 +408,9 @@ async fn png_bomb_camera_frame_gets_an_error_report_and_the_edge_keeps_serving()
     };
     use support::{endpoint, free_port, open};
 
-    let models = same_agents::models::default_dir();
-    if !models.join("blazepose/pose_landmark_full.tflite").is_file() {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "CI fetches the models first"
-        );
-        eprintln!("SKIPPED: no BlazePose models under {}", models.display());
+    use same_schemas::local::{FETCH_MODELS, models_dir, require};
+    let models = models_dir();
+    if require(models.join("blazepose/pose_landmark_full.tflite"), FETCH_MODELS).is_none() {
         return;
     }
     let port = free_port();

@@ -69,7 +69,7 @@ pub fn run(args: &FuzzArgs) -> anyhow::Result<ExitCode> {
             models_dir: args
                 .models_dir
                 .clone()
-                .unwrap_or_else(crate::models::default_dir),
+                .unwrap_or_else(same_schemas::local::models_dir),
             worker_exe: std::env::current_exe()?,
         };
         let report = harness::run(&options, |_| {})?;
