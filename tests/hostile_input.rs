@@ -410,7 +410,12 @@ async fn png_bomb_camera_frame_gets_an_error_report_and_the_edge_keeps_serving()
 
     use same_schemas::local::{FETCH_MODELS, models_dir, require};
     let models = models_dir();
-    if require(models.join("blazepose/pose_landmark_full.tflite"), FETCH_MODELS).is_none() {
+    if require(
+        models.join("blazepose/pose_landmark_full.tflite"),
+        FETCH_MODELS,
+    )
+    .is_none()
+    {
         return;
     }
     let port = free_port();
