@@ -95,12 +95,15 @@ async fn invalid_payloads_become_error_reports(tx: &Bus, rx: &Bus) {
         "the subscriber survived and delivered the valid target"
     );
 
-    let first = recv(&errors).await.message;
+    // The reports are published from the Zenoh callback without waiting, each on its own
+    // task, so they may arrive in either order.
+    let mut reports = [recv(&errors).await.message, recv(&errors).await.message];
+    reports.sort_by_key(|r| r.cause != ErrorCause::Invalid);
+    let [first, second] = reports;
     assert_eq!(first.cause, ErrorCause::Invalid);
     assert_eq!(first.field.as_deref(), Some("primary.confidence"));
     assert_eq!(first.key.as_deref(), Some(key.as_str()));
     assert_eq!(first.message_id, Some(good.envelope.message_id.clone()));
-    let second = recv(&errors).await.message;
     assert_eq!(second.cause, ErrorCause::Malformed);
     assert_eq!(second.field.as_deref(), Some("<root>"));
     assert_eq!(rx.rejected(), 2);

@@ -202,7 +202,8 @@ pub fn recover_stream<R: Read, W: Write + Seek>(
             first = None;
             profile
         }
-        None => return Err(RecoverError::NoHeader),
+        // Nothing, or a header record cut short or unreadable: nothing to recover.
+        None | Some(Err(_)) => return Err(RecoverError::NoHeader),
         _ => String::new(),
     };
     let mut writer = mcap_options(&WriterOptions::default())
