@@ -11,7 +11,7 @@ mod support;
 use std::sync::Arc;
 use std::time::Duration;
 
-use same_agents::edge_agent::{self, EdgeAgent, EdgeConfig};
+use same_agents::edge_agent::{EdgeAgent, EdgeConfig};
 use same_agents::edge_camera::{CameraFront, RosCameraKeys};
 use same_agents::edge_stages::EdgeStages;
 use same_agents::runtime::{Bus, Mode, TypedSubscriber};
@@ -154,18 +154,10 @@ async fn camera_frames_and_ros_camera_topics_become_observations() {
         CameraFront::load(&models).expect("camera"),
         Some(keys.clone()),
     );
-    let (ready_tx, ready_rx) = tokio::sync::oneshot::channel();
-    let (stop_tx, stop_rx) = tokio::sync::oneshot::channel::<()>();
-    let edge = tokio::spawn(edge_agent::run(
-        agent,
-        move || {
-            let _ = ready_tx.send(());
-        },
-        async move {
-            let _ = stop_rx.await;
-        },
-    ));
-    ready_rx.await.expect("edge ready");
+    let support::InProcess {
+        stop: stop_tx,
+        task: edge,
+    } = support::run_edge(agent).await;
     let seen = bus
         .subscribe::<AnyMessage>(&KeyFilter::all())
         .await

@@ -397,7 +397,7 @@ fn ply_element_with_no_property_and_a_huge_count_is_refused() {
 async fn png_bomb_camera_frame_gets_an_error_report_and_the_edge_keeps_serving() {
     use std::sync::Arc;
 
-    use same_agents::edge_agent::{self, EdgeAgent, EdgeConfig};
+    use same_agents::edge_agent::{EdgeAgent, EdgeConfig};
     use same_agents::edge_camera::CameraFront;
     use same_agents::edge_stages::EdgeStages;
     use same_agents::runtime::Mode;
@@ -432,18 +432,10 @@ async fn png_bomb_camera_frame_gets_an_error_report_and_the_edge_keeps_serving()
     .await
     .expect("edge agent")
     .with_camera(CameraFront::load(&models).expect("camera"), None);
-    let (ready_tx, ready_rx) = tokio::sync::oneshot::channel();
-    let (stop_tx, stop_rx) = tokio::sync::oneshot::channel::<()>();
-    let edge = tokio::spawn(edge_agent::run(
-        agent,
-        move || {
-            let _ = ready_tx.send(());
-        },
-        async move {
-            let _ = stop_rx.await;
-        },
-    ));
-    ready_rx.await.expect("edge ready");
+    let support::InProcess {
+        stop: stop_tx,
+        task: edge,
+    } = support::run_edge(agent).await;
     let seen = bus
         .subscribe::<AnyMessage>(&KeyFilter::all())
         .await

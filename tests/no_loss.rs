@@ -47,13 +47,10 @@ async fn three_concurrent_publishers_lose_nothing_in_the_recording() {
         agent: AgentId::new("rec-loss").expect("id"),
         signing_key: None,
     };
-    let (stop_tx, stop_rx) = tokio::sync::oneshot::channel::<()>();
-    let recording = tokio::spawn(async move {
-        recorder::run(&rec_bus, &config, async {
-            let _ = stop_rx.await;
-        })
-        .await
-    });
+    let support::InProcess {
+        stop: stop_tx,
+        task: recording,
+    } = support::run_recorder(rec_bus, config);
     tokio::time::sleep(Duration::from_millis(800)).await;
 
     // Each publisher is its own client session, sending as fast as it can with the QoS of
@@ -141,7 +138,7 @@ fn liver_target(bus: &same_agents::runtime::Bus, route: &Route) -> same_schemas:
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn sixteen_observations_published_at_once_for_one_bed_each_end_their_session() {
-    use same_agents::edge_agent::{self, EdgeAgent, EdgeConfig};
+    use same_agents::edge_agent::{EdgeAgent, EdgeConfig};
     use same_agents::edge_stages::EdgeStages;
 
     const SESSIONS: usize = 16;
@@ -159,18 +156,10 @@ async fn sixteen_observations_published_at_once_for_one_bed_each_end_their_sessi
     )
     .await
     .expect("edge agent");
-    let (ready_tx, ready_rx) = tokio::sync::oneshot::channel();
-    let (stop_tx, stop_rx) = tokio::sync::oneshot::channel::<()>();
-    let edge = tokio::spawn(edge_agent::run(
-        agent,
-        move || {
-            let _ = ready_tx.send(());
-        },
-        async move {
-            let _ = stop_rx.await;
-        },
-    ));
-    ready_rx.await.expect("edge ready");
+    let support::InProcess {
+        stop: stop_tx,
+        task: edge,
+    } = support::run_edge(agent).await;
 
     let bus = open(Mode::Client, &[endpoint(port)], &[]).await;
     let answers = bus

@@ -31,13 +31,10 @@ async fn the_recorder_records_every_kind_and_bad_payloads() {
         agent: AgentId::new("rec-test").expect("id"),
         signing_key: None,
     };
-    let (stop_tx, stop_rx) = tokio::sync::oneshot::channel::<()>();
-    let recording = tokio::spawn(async move {
-        recorder::run(&rec_bus, &config, async {
-            let _ = stop_rx.await;
-        })
-        .await
-    });
+    let support::InProcess {
+        stop: stop_tx,
+        task: recording,
+    } = support::run_recorder(rec_bus, config);
     tokio::time::sleep(Duration::from_millis(500)).await;
 
     let route = examples::route();
@@ -132,13 +129,10 @@ async fn interleaved_sessions_over_zenoh_each_get_their_own_file() {
         agent: AgentId::new("rec-interleaved").expect("id"),
         signing_key: None,
     };
-    let (stop_tx, stop_rx) = tokio::sync::oneshot::channel::<()>();
-    let recording = tokio::spawn(async move {
-        recorder::run(&rec_bus, &config, async {
-            let _ = stop_rx.await;
-        })
-        .await
-    });
+    let support::InProcess {
+        stop: stop_tx,
+        task: recording,
+    } = support::run_recorder(rec_bus, config);
     tokio::time::sleep(Duration::from_millis(500)).await;
     let routes: Vec<Route> = ["sess-a", "sess-b", "sess-c"]
         .iter()

@@ -196,3 +196,41 @@ pub fn run_script(python: &Path, script: &str, args: &[&std::ffi::OsStr]) -> ser
     );
     serde_json::from_slice(&out.stdout).expect("JSON from the script")
 }
+
+/// An agent running in this process: `stop` ends it, `task` yields what it returned.
+pub struct InProcess<T> {
+    pub stop: tokio::sync::oneshot::Sender<()>,
+    pub task: tokio::task::JoinHandle<anyhow::Result<T>>,
+}
+
+/// Runs an edge agent in this process; returns once it is subscribed.
+pub async fn run_edge(agent: same_agents::edge_agent::EdgeAgent) -> InProcess<()> {
+    let (ready_tx, ready_rx) = tokio::sync::oneshot::channel();
+    let (stop, stop_rx) = tokio::sync::oneshot::channel::<()>();
+    let task = tokio::spawn(same_agents::edge_agent::run(
+        agent,
+        move || {
+            let _ = ready_tx.send(());
+        },
+        async move {
+            let _ = stop_rx.await;
+        },
+    ));
+    ready_rx.await.expect("edge ready");
+    InProcess { stop, task }
+}
+
+/// Runs the recorder in this process, on `bus`, with `config`.
+pub fn run_recorder(
+    bus: Bus,
+    config: same_agents::recorder::RecorderConfig,
+) -> InProcess<same_agents::recorder::RecorderReport> {
+    let (stop, stop_rx) = tokio::sync::oneshot::channel::<()>();
+    let task = tokio::spawn(async move {
+        same_agents::recorder::run(&bus, &config, async {
+            let _ = stop_rx.await;
+        })
+        .await
+    });
+    InProcess { stop, task }
+}
