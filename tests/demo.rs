@@ -34,6 +34,7 @@ async fn different_complaints_give_different_targets_and_a_full_recording() {
         &complaints,
         dir.path().to_path_buf(),
         Duration::from_secs(120),
+        None,
     )
     .await
     .expect("demo runs");

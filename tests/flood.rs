@@ -14,10 +14,10 @@ use std::time::{Duration, Instant};
 use same_agents::runtime::{Bus, Mode, ReportLimits};
 use same_schemas::limits;
 use same_schemas::{
-    AgentId, AgentRole, AgentStatus, Complaint, ComplaintId, ErrorCause, ErrorReport,
-    GroundedTarget, KeyFilter, MessageKey, MessageKind, Route, SCHEMA_VERSION, Sender, SenderRole,
+    AgentId, AgentRole, AgentStatus, ErrorCause, ErrorReport, GroundedTarget, KeyFilter,
+    MessageKey, MessageKind, Route,
 };
-use support::{Running, endpoint, free_port, open, spawn};
+use support::{Running, complaint, endpoint, free_port, open, spawn};
 
 const FLOOD: u64 = 10_000;
 const SESSIONS: u64 = 100;
@@ -30,20 +30,6 @@ fn route(session: &str) -> Route {
         site: "site-x".parse().expect("id"),
         bed: "bed-1".parse().expect("id"),
         session: session.parse().expect("id"),
-    }
-}
-
-fn complaint(bus: &Bus, route: &Route, text: &str) -> Complaint {
-    Complaint {
-        schema_version: SCHEMA_VERSION,
-        envelope: bus.envelope(route.clone(), []),
-        complaint_id: ComplaintId::random(),
-        text: text.to_owned(),
-        language: "en".into(),
-        sender: Sender {
-            role: SenderRole::Triage,
-            id: AgentId::new("triage-flood").expect("id"),
-        },
     }
 }
 

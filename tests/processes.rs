@@ -16,10 +16,9 @@ use same_agents::runtime::liveliness::Presence;
 use same_agents::runtime::{Bus, Mode};
 use same_edge::body::BodyModel;
 use same_schemas::{
-    AgentId, AgentRole, AnyMessage, Complaint, ComplaintId, ErrorCause, KeyFilter, MessageKind,
-    ProbeInitialization, Route, SCHEMA_VERSION, Sender, SenderRole,
+    AgentId, AgentRole, AnyMessage, ErrorCause, KeyFilter, MessageKind, ProbeInitialization, Route,
 };
-use support::{Running, endpoint, free_port, open, spawn, spawn_piped};
+use support::{Running, complaint, endpoint, free_port, open, spawn, spawn_piped};
 
 /// Held by the tests whose cloud agent loads a model, one at a time.
 static HEAVY: tokio::sync::Mutex<()> = tokio::sync::Mutex::const_new(());
@@ -81,20 +80,6 @@ async fn publish_observation(bus: &Bus, route: &Route) {
     bus.publish(&observation)
         .await
         .expect("publish observation");
-}
-
-fn complaint(bus: &Bus, route: &Route, text: &str) -> Complaint {
-    Complaint {
-        schema_version: SCHEMA_VERSION,
-        envelope: bus.envelope(route.clone(), []),
-        complaint_id: ComplaintId::random(),
-        text: text.to_owned(),
-        language: "en".into(),
-        sender: Sender {
-            role: SenderRole::Triage,
-            id: AgentId::new("triage-test").expect("id"),
-        },
-    }
 }
 
 fn json_lines(robot: &mut Running, n: usize) -> Vec<serde_json::Value> {

@@ -5,16 +5,14 @@
 //! code. The Python check (`tests/python/verify_chain.py`, hashlib and `cryptography`)
 //! verifies the chain and signature independently, and fails on the edited file.
 
+mod demo_session;
 mod support;
 
 use std::io::Cursor;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
-use std::time::Duration;
 
-use same_agents::cli::ground::{Method, load_grounder};
 use same_agents::demo;
-use same_agents::runtime::{Bus, Mode, ZenohArgs};
 use same_recordings::{PublicKey, RecorderKey};
 use support::python;
 
@@ -38,39 +36,14 @@ fn text(o: &Output) -> String {
     )
 }
 
-/// A demo session (lexical CSG) recorded into `dir`, signed with `key`; its file.
+/// A demo session (lexical CSG, one complaint) recorded into `dir`, signed with `key`; its
+/// file.
 fn signed_demo(dir: &Path, key: RecorderKey) -> PathBuf {
-    let loaded = load_grounder(Method::Lexical, None, None).expect("lexical grounder");
-    let runtime = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
-        .enable_all()
-        .build()
-        .expect("runtime");
-    let report = runtime.block_on(async {
-        let session = ZenohArgs::loopback(Mode::Peer, &[], &[])
-            .open()
-            .await
-            .expect("session");
-        let bus = Bus::new(session, same_agents::producer("same-demo"));
-        demo::run_signed(
-            &bus,
-            loaded.grounder,
-            loaded.assets,
-            &demo::COMPLAINTS[..1],
-            dir.to_path_buf(),
-            Duration::from_secs(120),
-            Some(key),
-        )
-        .await
-        .expect("demo runs")
-    });
-    report
-        .recording
-        .files
-        .iter()
-        .find(|f| !f.to_string_lossy().contains("-_-"))
-        .expect("the session's file")
-        .clone()
+    demo_session::session_file(&demo_session::run_signed(
+        dir,
+        &demo::COMPLAINTS[..1],
+        Some(key),
+    ))
 }
 
 /// The file rewritten with every message payload edited, CRCs and indexes recomputed.

@@ -234,3 +234,18 @@ pub fn run_recorder(
     });
     InProcess { stop, task }
 }
+
+/// A complaint from the test triage on `route`.
+pub fn complaint(bus: &Bus, route: &same_schemas::Route, text: &str) -> same_schemas::Complaint {
+    same_schemas::Complaint {
+        schema_version: same_schemas::SCHEMA_VERSION,
+        envelope: bus.envelope(route.clone(), []),
+        complaint_id: same_schemas::ComplaintId::random(),
+        text: text.to_owned(),
+        language: "en".into(),
+        sender: same_schemas::Sender {
+            role: same_schemas::SenderRole::Triage,
+            id: same_schemas::AgentId::new("triage-test").expect("id"),
+        },
+    }
+}

@@ -75,29 +75,15 @@ pub struct DemoReport {
     pub recording: RecorderReport,
 }
 
-/// Runs the demo on `bus` for `complaints`, recording unsigned into `out_dir` (see
-/// [`run_signed`]).
-pub async fn run(
-    bus: &Bus,
-    grounder: Grounder,
-    db_assets: Vec<AssetRef>,
-    complaints: &[&str],
-    out_dir: PathBuf,
-    timeout: Duration,
-) -> anyhow::Result<DemoReport> {
-    run_signed(bus, grounder, db_assets, complaints, out_dir, timeout, None).await
-}
-
 /// The directory of the demo's signing key, `~/.cache/same/keys/demo`: made with its key
 /// on the first `same demo`.
 pub fn demo_key_dir() -> PathBuf {
-    let home = std::env::var_os("HOME").map_or_else(|| PathBuf::from("."), PathBuf::from);
-    home.join(".cache").join("same").join("keys").join("demo")
+    same_schemas::local::cache_dir().join("keys").join("demo")
 }
 
 /// Runs the demo on `bus` for `complaints`, recording into `out_dir`, each file signed with
 /// `signing_key` when given.
-pub async fn run_signed(
+pub async fn run(
     bus: &Bus,
     grounder: Grounder,
     db_assets: Vec<AssetRef>,

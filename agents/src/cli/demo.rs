@@ -68,7 +68,7 @@ pub async fn run(args: Args) -> anyhow::Result<ExitCode> {
     } else {
         args.complaints.iter().map(String::as_str).collect()
     };
-    let report = demo::run_signed(
+    let report = demo::run(
         &bus,
         loaded.grounder,
         loaded.assets,
