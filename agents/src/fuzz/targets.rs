@@ -345,28 +345,9 @@ pub fn glb(v: &[[f32; 3]], t: &[[u32; 3]]) -> Vec<u8> {
     glb_container(&json, &bin)
 }
 
-/// A GLB container: the JSON chunk and the BIN chunk, each padded to 4 bytes.
+/// A GLB container of `json` and `bin` ([`same_edge::mesh_io::glb::container`]).
 pub fn glb_container(json: &serde_json::Value, bin: &[u8]) -> Vec<u8> {
-    let mut json = serde_json::to_vec(json).unwrap_or_default();
-    while json.len() % 4 != 0 {
-        json.push(b' ');
-    }
-    let mut bin = bin.to_vec();
-    while bin.len() % 4 != 0 {
-        bin.push(0);
-    }
-    let total = 12 + 8 + json.len() + 8 + bin.len();
-    let mut out = Vec::with_capacity(total);
-    out.extend_from_slice(b"glTF");
-    out.extend_from_slice(&2u32.to_le_bytes());
-    out.extend_from_slice(&(total as u32).to_le_bytes());
-    out.extend_from_slice(&(json.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"JSON");
-    out.extend_from_slice(&json);
-    out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"BIN\0");
-    out.extend_from_slice(&bin);
-    out
+    same_edge::mesh_io::glb::container(&serde_json::to_vec(json).unwrap_or_default(), bin)
 }
 
 /// A NIfTI-1 single-file header (348 bytes, little-endian) and its 4-byte extension flag.

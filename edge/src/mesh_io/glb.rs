@@ -15,6 +15,34 @@ const MAX_DEPTH: usize = 256;
 /// Every triangle primitive of the default scene (or of all scenes), node transforms applied,
 /// within `limits`: node visits (a node shared by several parents is visited once per path)
 /// and the vertices and triangles each primitive declares, checked before it is read.
+/// A GLB container (glTF 2.0 binary): the header, the JSON chunk (`json`, padded with spaces)
+/// and the BIN chunk (`bin`, padded with zeros), each chunk 4-byte aligned. For tests and the
+/// fuzz harness's seeds: SAMe reads GLB, it does not export it.
+pub fn container(json: &[u8], bin: &[u8]) -> Vec<u8> {
+    let pad = |bytes: &[u8], with: u8| {
+        let mut v = bytes.to_vec();
+        v.resize(bytes.len().next_multiple_of(4), with);
+        v
+    };
+    let (json, bin) = (pad(json, b' '), pad(bin, 0));
+    let total = 12 + 8 + json.len() + 8 + bin.len();
+    let mut out = Vec::with_capacity(total);
+    for part in [
+        &b"glTF"[..],
+        &2u32.to_le_bytes(),
+        &(total as u32).to_le_bytes(),
+        &(json.len() as u32).to_le_bytes(),
+        b"JSON",
+        &json,
+        &(bin.len() as u32).to_le_bytes(),
+        b"BIN\0",
+        &bin,
+    ] {
+        out.extend_from_slice(part);
+    }
+    out
+}
+
 pub(super) fn read(path: &Path, bytes: &[u8], limits: &Limits) -> Result<RawMesh, MeshError> {
     let err = |reason: String| MeshError::parse(path, Format::Glb, reason);
     let too_large = |e| MeshError::too_large(path, Format::Glb, e);

@@ -20,7 +20,7 @@
 //! the GLB node visits (nodes may share children, so a small file can describe 2^48 paths).
 
 mod error;
-mod glb;
+pub mod glb;
 mod obj;
 mod ply;
 mod stl;
