@@ -20,7 +20,6 @@
 //! bytes.
 
 use std::collections::{HashSet, VecDeque};
-use std::hash::Hash;
 
 use sha2::{Digest, Sha256};
 
@@ -42,19 +41,19 @@ pub const SEEN_CAPACITY: usize = 65_536;
 
 /// A bounded memory of the samples delivered (their digests): the oldest is forgotten first.
 #[derive(Debug)]
-pub struct Seen<K = [u8; 32]> {
-    order: VecDeque<K>,
-    ids: HashSet<K>,
+pub struct Seen {
+    order: VecDeque<[u8; 32]>,
+    ids: HashSet<[u8; 32]>,
     capacity: usize,
 }
 
-impl<K: Hash + Eq + Clone> Default for Seen<K> {
+impl Default for Seen {
     fn default() -> Self {
         Self::with_capacity(SEEN_CAPACITY)
     }
 }
 
-impl<K: Hash + Eq + Clone> Seen<K> {
+impl Seen {
     /// A memory of at most `capacity` ids (at least one).
     pub fn with_capacity(capacity: usize) -> Self {
         Self {
@@ -65,7 +64,7 @@ impl<K: Hash + Eq + Clone> Seen<K> {
     }
 
     /// Records `id`; `true` when it is new, `false` for a message delivered before.
-    pub fn first(&mut self, id: &K) -> bool {
+    pub fn first(&mut self, id: &[u8; 32]) -> bool {
         if self.ids.contains(id) {
             return false;
         }
@@ -74,8 +73,8 @@ impl<K: Hash + Eq + Clone> Seen<K> {
                 self.ids.remove(&old);
             }
         }
-        self.order.push_back(id.clone());
-        self.ids.insert(id.clone());
+        self.order.push_back(*id);
+        self.ids.insert(*id);
         true
     }
 
